@@ -1,0 +1,1 @@
+"""Capture -> HumanMotion -> robot joint targets; the public API."""
