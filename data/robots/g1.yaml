@@ -1,0 +1,69 @@
+# Unitree G1, 29 DoF (rev 1.0). Model: example-robot-data g1_29dof_rev_1_0.urdf, floating base.
+name: g1
+urdf: example-robot-data:g1_description/urdf/g1_29dof_rev_1_0.urdf
+
+# The G1 URDF has no sole frames. Each ankle-roll link carries four contact spheres (radius 5 mm)
+# centred at x in {-0.05, 0.12}, y in {+-0.025 (heel), +-0.03 (toe)}, z = -0.03: the sole plane is
+# z = -0.035 in the ankle-roll link. The rectangle is the largest one inside the hull of the four
+# contact points (heel width governs y). See ik.robot.sole_from_contact_spheres and its test.
+soles:
+  left:  {frame: left_sole, parent: left_ankle_roll_link, offset: [0.0, 0.0, -0.035], x: [-0.05, 0.12], y: [-0.025, 0.025]}
+  right: {frame: right_sole, parent: right_ankle_roll_link, offset: [0.0, 0.0, -0.035], x: [-0.05, 0.12], y: [-0.025, 0.025]}
+
+# Anatomical neutral. At the all-zero configuration the G1 forearms point forward (elbow 90 deg
+# flexed); the arm hangs straight at elbow = +pi/2.
+neutral:
+  left_elbow_joint: 1.5707963
+  right_elbow_joint: 1.5707963
+
+standing:
+  left_hip_pitch_joint: -0.2
+  left_knee_joint: 0.42
+  left_ankle_pitch_joint: -0.22
+  right_hip_pitch_joint: -0.2
+  right_knee_joint: 0.42
+  right_ankle_pitch_joint: -0.22
+  left_shoulder_roll_joint: 0.15
+  right_shoulder_roll_joint: -0.15
+  left_elbow_joint: 1.25
+  right_elbow_joint: 1.25
+
+groups:
+  legs: [left_hip_pitch_joint, left_hip_roll_joint, left_hip_yaw_joint, left_knee_joint, left_ankle_pitch_joint,
+         left_ankle_roll_joint, right_hip_pitch_joint, right_hip_roll_joint, right_hip_yaw_joint, right_knee_joint,
+         right_ankle_pitch_joint, right_ankle_roll_joint]
+  torso: [waist_yaw_joint, waist_roll_joint, waist_pitch_joint]
+  arms: [left_shoulder_pitch_joint, left_shoulder_roll_joint, left_shoulder_yaw_joint, left_elbow_joint,
+         left_wrist_roll_joint, left_wrist_pitch_joint, left_wrist_yaw_joint, right_shoulder_pitch_joint,
+         right_shoulder_roll_joint, right_shoulder_yaw_joint, right_elbow_joint, right_wrist_roll_joint,
+         right_wrist_pitch_joint, right_wrist_yaw_joint]
+  head: []
+
+chains:
+  waist:          {parent: pelvis, child: chest, joints: [waist_yaw_joint, waist_roll_joint, waist_pitch_joint]}
+  left_shoulder:  {parent: chest, child: left_upper_arm, joints: [left_shoulder_pitch_joint, left_shoulder_roll_joint, left_shoulder_yaw_joint]}
+  left_elbow:     {parent: left_upper_arm, child: left_forearm, joints: [left_elbow_joint]}
+  left_wrist:     {parent: left_forearm, child: left_hand, joints: [left_wrist_roll_joint, left_wrist_pitch_joint, left_wrist_yaw_joint]}
+  right_shoulder: {parent: chest, child: right_upper_arm, joints: [right_shoulder_pitch_joint, right_shoulder_roll_joint, right_shoulder_yaw_joint]}
+  right_elbow:    {parent: right_upper_arm, child: right_forearm, joints: [right_elbow_joint]}
+  right_wrist:    {parent: right_forearm, child: right_hand, joints: [right_wrist_roll_joint, right_wrist_pitch_joint, right_wrist_yaw_joint]}
+  left_hip:       {parent: pelvis, child: left_thigh, joints: [left_hip_pitch_joint, left_hip_roll_joint, left_hip_yaw_joint], relative: true}
+  left_knee:      {parent: left_thigh, child: left_shank, joints: [left_knee_joint], relative: true}
+  left_ankle:     {parent: left_shank, child: left_foot, joints: [left_ankle_pitch_joint, left_ankle_roll_joint], relative: true}
+  right_hip:      {parent: pelvis, child: right_thigh, joints: [right_hip_pitch_joint, right_hip_roll_joint, right_hip_yaw_joint], relative: true}
+  right_knee:     {parent: right_thigh, child: right_shank, joints: [right_knee_joint], relative: true}
+  right_ankle:    {parent: right_shank, child: right_foot, joints: [right_ankle_pitch_joint, right_ankle_roll_joint], relative: true}
+
+landmarks:
+  left_shoulder: left_shoulder_roll_joint
+  left_elbow: left_elbow_joint
+  left_wrist: left_wrist_roll_joint
+  right_shoulder: right_shoulder_roll_joint
+  right_elbow: right_elbow_joint
+  right_wrist: right_wrist_roll_joint
+  left_hip: left_hip_roll_joint
+  left_knee: left_knee_joint
+  left_ankle: left_ankle_pitch_joint
+  right_hip: right_hip_roll_joint
+  right_knee: right_knee_joint
+  right_ankle: right_ankle_pitch_joint

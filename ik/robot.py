@@ -1,0 +1,316 @@
+"""Robot model and profile: a floating-base Pinocchio model plus what the pipeline needs to know.
+
+A *profile* (YAML, ``data/robots/<name>.yaml``) names the sole frames and sole rectangles, the
+anatomical neutral and standing configurations, the joint groups, which human segment pair drives
+which joint chain, and the landmark joints for the fidelity measure. Any URDF works with a profile;
+a profile naming frames or joints that the URDF lacks is rejected with the list of bad names.
+
+Configuration vectors follow Pinocchio: ``q`` (nq,) = [base position (3), base quaternion x,y,z,w
+(4), joint angles]; ``v`` (nv,) = [base linear (3), base angular (3) in the base frame, joint
+velocities]. Actuated joints are the model's 1-DoF joints, in model order; :attr:`Robot.joint_names`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from ik.models import bundled_profile, example_robot_data_dir, package_dirs
+from retarget.errors import ProfileError
+
+
+@dataclass(frozen=True)
+class SoleSpec:
+    """A foot sole: its frame (z up, origin on the sole plane) and rectangle bounds in it (m)."""
+
+    side: str
+    frame: str
+    x: tuple[float, float]
+    y: tuple[float, float]
+    parent: str | None = None
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def corners(self) -> np.ndarray:
+        """(4, 3) rectangle corners in the sole frame, counter-clockwise seen from above."""
+        (x0, x1), (y0, y1) = self.x, self.y
+        return np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """Robot joints driven by one human segment pair (child relative to parent)."""
+
+    name: str
+    parent_segment: str
+    child_segment: str
+    joints: tuple[str, ...]
+    relative: bool = False
+
+
+@dataclass
+class RobotProfile:
+    """Everything the pipeline needs to know about a robot beyond its URDF."""
+
+    name: str
+    urdf: Path
+    soles: dict[str, SoleSpec]
+    neutral: dict[str, float]
+    standing: dict[str, float]
+    groups: dict[str, list[str]]
+    chains: list[ChainSpec]
+    landmarks: dict[str, str]
+    source: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def _resolve_urdf(spec: str, profile_dir: Path) -> Path:
+    if spec.startswith("example-robot-data:"):
+        return example_robot_data_dir() / spec.split(":", 1)[1]
+    path = Path(spec)
+    return path if path.is_absolute() else profile_dir / path
+
+
+def load_profile(path: str | Path, urdf: str | Path | None = None) -> RobotProfile:
+    """Read a robot profile YAML.
+
+    Args:
+        path: the profile file.
+        urdf: a URDF that replaces the one the profile names (``--urdf``).
+
+    Raises:
+        ProfileError: unreadable file or missing keys.
+    """
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ProfileError(f"{path}: cannot read robot profile ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise ProfileError(f"{path}: a robot profile is a YAML mapping")
+    missing = [k for k in ("name", "soles", "chains") if k not in raw]
+    if urdf is None and "urdf" not in raw:
+        missing.append("urdf")
+    if missing:
+        raise ProfileError(f"{path}: profile lacks keys {missing}")
+    try:
+        soles = {}
+        for side in ("left", "right"):
+            s = raw["soles"][side]
+            soles[side] = SoleSpec(
+                side=side, frame=str(s["frame"]), x=(float(s["x"][0]), float(s["x"][1])),
+                y=(float(s["y"][0]), float(s["y"][1])), parent=s.get("parent"),
+                offset=tuple(float(v) for v in s.get("offset", (0.0, 0.0, 0.0))),
+            )
+            if not (soles[side].x[0] < soles[side].x[1] and soles[side].y[0] < soles[side].y[1]):
+                raise ProfileError(f"{path}: sole {side}: rectangle bounds must be increasing")
+        chains = [
+            ChainSpec(name, str(c["parent"]), str(c["child"]), tuple(c["joints"]), bool(c.get("relative", False)))
+            for name, c in raw["chains"].items()
+        ]
+    except (KeyError, TypeError, IndexError, ValueError) as exc:
+        raise ProfileError(f"{path}: malformed profile entry ({exc!r})") from None
+    urdf_path = Path(urdf) if urdf is not None else _resolve_urdf(str(raw["urdf"]), path.parent)
+    return RobotProfile(
+        name=str(raw["name"]), urdf=urdf_path, soles=soles,
+        neutral={k: float(v) for k, v in (raw.get("neutral") or {}).items()},
+        standing={k: float(v) for k, v in (raw.get("standing") or {}).items()},
+        groups={k: list(v or []) for k, v in (raw.get("groups") or {}).items()},
+        chains=chains, landmarks=dict(raw.get("landmarks") or {}), source=str(path),
+    )
+
+
+class Robot:
+    """A floating-base robot model with its profile.
+
+    Attributes:
+        model: the Pinocchio model (root joint: free flyer), with sole frames added where the
+            profile defines them on a parent link.
+        profile: the :class:`RobotProfile`.
+        joint_names: (J,) actuated joint names in model order.
+        lower, upper: (J,) joint position limits, rad.
+        velocity_limit: (J,) joint velocity limits, rad/s.
+        q_standing: (nq,) standing configuration, soles flat on z = 0, centred on the origin.
+        q_neutral: (nq,) anatomical neutral configuration (same base as standing).
+    """
+
+    def __init__(self, profile: RobotProfile):
+        self.profile = profile
+        self.name = profile.name
+        if not Path(profile.urdf).is_file():
+            raise ProfileError(f"URDF not found: {profile.urdf}")
+        try:
+            self.model = pin.buildModelFromUrdf(str(profile.urdf), pin.JointModelFreeFlyer())
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with multi-line text
+            raise ProfileError(f"{profile.urdf}: cannot build a model ({str(exc).splitlines()[0]})") from None
+        self._add_sole_frames()
+        self._validate()
+        m = self.model
+        self.joint_ids = [j for j in range(2, m.njoints) if m.joints[j].nq == 1]
+        self.joint_names = [m.names[j] for j in self.joint_ids]
+        self.idx_q = np.array([m.joints[j].idx_q for j in self.joint_ids])
+        self.idx_v = np.array([m.joints[j].idx_v for j in self.joint_ids])
+        self.lower = m.lowerPositionLimit[self.idx_q].copy()
+        self.upper = m.upperPositionLimit[self.idx_q].copy()
+        self.velocity_limit = m.velocityLimit[self.idx_v].copy()
+        self.sole_frame_ids = {side: m.getFrameId(s.frame) for side, s in profile.soles.items()}
+        self.q_neutral = self._configuration_from(profile.neutral)
+        self.q_standing = self._place_on_ground(self._configuration_from(profile.standing))
+        self.q_neutral[:7] = self.q_standing[:7]
+
+    # ----------------------------------------------------------------------------------------------
+    def _add_sole_frames(self) -> None:
+        m = self.model
+        for sole in self.profile.soles.values():
+            if m.existFrame(sole.frame) or sole.parent is None:
+                continue
+            if not m.existFrame(sole.parent):
+                continue  # reported by _validate
+            parent_frame = m.frames[m.getFrameId(sole.parent)]
+            placement = parent_frame.placement * pin.SE3(np.eye(3), np.asarray(sole.offset))
+            m.addFrame(pin.Frame(sole.frame, parent_frame.parentJoint, m.getFrameId(sole.parent),
+                                 placement, pin.FrameType.OP_FRAME))
+
+    def _validate(self) -> None:
+        m, p = self.model, self.profile
+        joint_names = set(m.names)
+        bad_frames = [s.frame for s in p.soles.values() if not m.existFrame(s.frame)]
+        bad_frames += [s.parent for s in p.soles.values() if s.parent and not m.existFrame(s.parent)]
+        named = set(p.neutral) | set(p.standing) | set(p.landmarks.values())
+        for group in p.groups.values():
+            named |= set(group)
+        for chain in p.chains:
+            named |= set(chain.joints)
+        bad_joints = sorted(n for n in named if n not in joint_names)
+        if bad_frames or bad_joints:
+            parts = []
+            if bad_frames:
+                parts.append(f"frames {sorted(set(bad_frames))}")
+            if bad_joints:
+                parts.append(f"joints {bad_joints}")
+            raise ProfileError(f"{p.source}: profile names {' and '.join(parts)} that {p.urdf.name} lacks")
+        for chain in p.chains:
+            if not 1 <= len(chain.joints) <= 3:
+                raise ProfileError(f"{p.source}: chain {chain.name} has {len(chain.joints)} joints (1 to 3 allowed)")
+            for name in chain.joints:
+                if m.joints[m.getJointId(name)].nv != 1:
+                    raise ProfileError(f"{p.source}: chain {chain.name}: {name} is not a 1-DoF revolute joint")
+
+    def _configuration_from(self, values: dict[str, float]) -> np.ndarray:
+        q = pin.neutral(self.model)
+        for name, value in values.items():
+            q[self.model.joints[self.model.getJointId(name)].idx_q] = value
+        return q
+
+    def _place_on_ground(self, q: np.ndarray) -> np.ndarray:
+        """Put the base so both soles are on z = 0 and centred on the world origin."""
+        q = q.copy()
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        soles = [data.oMf[fid] for fid in self.sole_frame_ids.values()]
+        mid = 0.5 * (soles[0].translation + soles[1].translation)
+        q[:3] -= mid
+        tilt = max(np.linalg.norm(s.rotation - np.eye(3)) for s in soles)
+        if tilt > 1e-3:
+            raise ProfileError(
+                f"{self.profile.source}: the standing configuration does not put the soles flat "
+                f"(sole rotation off by {tilt:.3g}); adjust hip/knee/ankle pitch so they sum to zero")
+        if abs(soles[0].translation[2] - soles[1].translation[2]) > 1e-6:
+            raise ProfileError(f"{self.profile.source}: the standing configuration puts the soles at different heights")
+        return q
+
+    # ----------------------------------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    def joint_index(self, name: str) -> int:
+        """Index of an actuated joint in :attr:`joint_names`."""
+        return self.joint_names.index(name)
+
+    def joints_of(self, names) -> np.ndarray:
+        """Indices (into :attr:`joint_names`) of the given joint names."""
+        return np.array([self.joint_names.index(n) for n in names], dtype=int)
+
+    def group_of(self, joint: str) -> str:
+        for group, names in self.profile.groups.items():
+            if joint in names:
+                return group
+        return "other"
+
+    def configuration(self, joint_positions: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """(nq,) configuration from (J,) joint angles and an optional (7,) base pose [xyz, quat xyzw]."""
+        q = self.q_standing.copy()
+        if base is not None:
+            q[:7] = base
+        q[self.idx_q] = joint_positions
+        return q
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """(J,) actuated joint angles of a configuration (nq,) or (N, nq)."""
+        return q[..., self.idx_q]
+
+    def leg_length(self) -> float:
+        """Hip-to-ankle distance at the anatomical neutral (m), mean of both legs."""
+        data = self.model.createData()
+        pin.forwardKinematics(self.model, data, self.q_neutral)
+        lengths = []
+        for side in ("left", "right"):
+            hip = self.profile.landmarks.get(f"{side}_hip")
+            ankle = self.profile.landmarks.get(f"{side}_ankle")
+            if hip and ankle:
+                a = data.oMi[self.model.getJointId(hip)].translation
+                b = data.oMi[self.model.getJointId(ankle)].translation
+                lengths.append(np.linalg.norm(a - b))
+        if not lengths:
+            raise ProfileError(f"{self.profile.source}: landmarks left_hip/left_ankle are needed for the leg length")
+        return float(np.mean(lengths))
+
+
+def load_robot(robot: str = "talos", urdf: str | Path | None = None, profile: str | Path | None = None) -> Robot:
+    """Load a bundled robot by name, or any URDF with a profile.
+
+    Args:
+        robot: bundled profile name (``talos``, ``g1``); ignored when ``profile`` is given.
+        urdf: a URDF path that replaces the profile's.
+        profile: a profile YAML path.
+    """
+    path = Path(profile) if profile is not None else bundled_profile(robot)
+    return Robot(load_profile(path, urdf=urdf))
+
+
+def sole_from_contact_spheres(urdf: str | Path, link: str) -> tuple[float, tuple[float, float], tuple[float, float]]:
+    """Sole plane height and rectangle of a link whose collision geometry is contact spheres.
+
+    Returns:
+        (z, (x_min, x_max), (y_min, y_max)) in the link frame (m): z is the lowest sphere bottom;
+        x spans the sphere centres; y is the narrowest half-width over the front and back pairs
+        (the largest rectangle inside the contact hull).
+    """
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(str(urdf)).getroot()
+    for node in root.iter("link"):
+        if node.get("name") != link:
+            continue
+        centres, radii = [], []
+        for col in node.iter("collision"):
+            sphere = col.find("geometry/sphere")
+            origin = col.find("origin")
+            if sphere is None or origin is None:
+                continue
+            centres.append([float(v) for v in origin.get("xyz", "0 0 0").split()])
+            radii.append(float(sphere.get("radius")))
+        if not centres:
+            break
+        c = np.array(centres)
+        z = float(np.min(c[:, 2] - np.array(radii)))
+        x = (float(c[:, 0].min()), float(c[:, 0].max()))
+        back = c[np.isclose(c[:, 0], x[0])][:, 1]
+        front = c[np.isclose(c[:, 0], x[1])][:, 1]
+        half = min(np.abs(back).min(), np.abs(front).min())
+        return z, x, (-float(half), float(half))
+    raise ProfileError(f"{urdf}: link {link} has no collision spheres")

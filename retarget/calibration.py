@@ -1,0 +1,183 @@
+"""Calibration: segment rest offsets that turn a source's segment frames into anatomical frames.
+
+A source's segment frames are arbitrary (each BVH skeleton has its own joint frames; Kinect has none).
+Calibration takes one *reference frame* of the clip (the first frame by default, a chosen frame, or a
+T-pose frame when the clip has one) and builds, from the joint positions there, the anatomical frame
+of every segment:
+
+* pelvis: z up (world), y from the right hip to the left hip, x = y cross z (forward);
+* chest: z from the chest joint to the neck, y from the right to the left shoulder;
+* every other segment: the parent's anatomical frame swung by the smallest rotation that takes the
+  segment's neutral bone direction (down for arm and leg segments, up for the neck, sideways for a
+  clavicle) onto its measured bone direction -- the reference posture is taken to have no twist
+  relative to the parent (arms down: palms to the thighs; T-pose: palms down);
+* feet: z up, x along the foot (ankle to toes); segments with no distal joint (head, hands, toes)
+  take their parent's frame.
+
+The rest offset of a segment is ``C = R_source(ref)^T A(ref)``; its anatomical orientation at any
+frame is ``R_source(t) C``. So the measured posture at the reference frame (bone directions) is kept,
+and twist over time comes from the source's own orientations.
+
+Shapes: rotations are (N, 3, 3) matrices, world frame (z up).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from retarget.errors import InputError
+from retarget.motion import SEGMENT_CHILD, HumanMotion
+from retarget.rotations import frame_from_axes, swing, unit
+
+#: Parent used to build each segment's reference frame (the robot has no clavicles: arms hang
+#: from the chest).
+FRAME_PARENT: dict[str, str] = {
+    "neck": "chest",
+    "head": "neck",
+    "left_clavicle": "chest",
+    "right_clavicle": "chest",
+    "left_upper_arm": "chest",
+    "right_upper_arm": "chest",
+    "left_forearm": "left_upper_arm",
+    "right_forearm": "right_upper_arm",
+    "left_hand": "left_forearm",
+    "right_hand": "right_forearm",
+    "left_thigh": "pelvis",
+    "right_thigh": "pelvis",
+    "left_shank": "left_thigh",
+    "right_shank": "right_thigh",
+    "left_toes": "left_foot",
+    "right_toes": "right_foot",
+}
+
+#: Bone direction (proximal -> distal joint) in the parent's anatomical frame at the neutral posture.
+NEUTRAL_DIRECTION: dict[str, tuple[float, float, float]] = {
+    "neck": (0.0, 0.0, 1.0),
+    "left_clavicle": (0.0, 1.0, 0.0),
+    "right_clavicle": (0.0, -1.0, 0.0),
+    "left_upper_arm": (0.0, 0.0, -1.0),
+    "right_upper_arm": (0.0, 0.0, -1.0),
+    "left_forearm": (0.0, 0.0, -1.0),
+    "right_forearm": (0.0, 0.0, -1.0),
+    "left_thigh": (0.0, 0.0, -1.0),
+    "right_thigh": (0.0, 0.0, -1.0),
+    "left_shank": (0.0, 0.0, -1.0),
+    "right_shank": (0.0, 0.0, -1.0),
+}
+
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+def reference_frames(positions: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Anatomical frames (3, 3) of each segment from its joint positions at one frame.
+
+    Args:
+        positions: segment name -> (3,) proximal-joint position, world frame, metres.
+
+    Returns:
+        segment name -> (3, 3) rotation (columns: the segment's x, y, z axes in the world).
+    """
+    frames: dict[str, np.ndarray] = {}
+    p = positions
+    if "pelvis" in p:
+        if "left_thigh" in p and "right_thigh" in p:
+            lateral = p["left_thigh"] - p["right_thigh"]
+        elif "left_upper_arm" in p and "right_upper_arm" in p:
+            lateral = p["left_upper_arm"] - p["right_upper_arm"]
+        else:
+            lateral = np.array([0.0, 1.0, 0.0])
+        frames["pelvis"] = frame_from_axes(_UP, lateral)
+    if "chest" in p:
+        up = p["neck"] - p["chest"] if "neck" in p else (p["chest"] - p["pelvis"] if "pelvis" in p else _UP)
+        if "left_upper_arm" in p and "right_upper_arm" in p:
+            lateral = p["left_upper_arm"] - p["right_upper_arm"]
+        else:
+            lateral = frames.get("pelvis", np.eye(3))[:, 1]
+        frames["chest"] = frame_from_axes(up, lateral)
+    order = ["neck", "head", "left_clavicle", "right_clavicle", "left_upper_arm", "right_upper_arm",
+             "left_forearm", "right_forearm", "left_hand", "right_hand", "left_thigh", "right_thigh",
+             "left_shank", "right_shank"]
+    for seg in order:
+        if seg not in p:
+            continue
+        parent = FRAME_PARENT[seg]
+        if parent not in frames:
+            continue
+        pf = frames[parent]
+        child = SEGMENT_CHILD.get(seg)
+        if seg in NEUTRAL_DIRECTION and child in p:
+            neutral_dir = pf @ np.array(NEUTRAL_DIRECTION[seg])
+            measured = p[child] - p[seg]
+            if np.linalg.norm(measured) > 1e-6:
+                frames[seg] = swing(neutral_dir, measured, fallback_axis=pf[:, 0]) @ pf
+                continue
+        frames[seg] = pf.copy()
+    for side in ("left", "right"):
+        foot, toes = f"{side}_foot", f"{side}_toes"
+        if foot in p:
+            if toes in p:
+                forward = p[toes] - p[foot]
+                forward = forward - _UP * (forward @ _UP)
+            else:
+                forward = frames.get("pelvis", np.eye(3))[:, 0]
+            if np.linalg.norm(forward) < 1e-6:
+                forward = np.array([1.0, 0.0, 0.0])
+            x = unit(forward)
+            frames[foot] = np.stack([x, np.cross(_UP, x), _UP], axis=-1)
+            if toes in p:
+                frames[toes] = frames[foot].copy()
+    return frames
+
+
+def find_tpose_frame(motion: HumanMotion, max_frames: int = 5) -> int | None:
+    """Index of a T-pose frame among the first few (both upper arms horizontal and straight), or None."""
+    need = ["left_upper_arm", "left_forearm", "left_hand", "right_upper_arm", "right_forearm", "right_hand"]
+    if not all(motion.has(s) for s in need):
+        return None
+    for k in range(min(max_frames, motion.n_frames)):
+        ok = True
+        for side in ("left", "right"):
+            arm = unit(motion.position(f"{side}_forearm")[k] - motion.position(f"{side}_upper_arm")[k])
+            fore = unit(motion.position(f"{side}_hand")[k] - motion.position(f"{side}_forearm")[k])
+            if abs(arm[2]) > 0.2 or arm @ fore < 0.94:
+                ok = False
+        if ok:
+            return k
+    return None
+
+
+def resolve_reference(motion: HumanMotion, reference: int | str = "first") -> int:
+    """The frame index that a calibration option names: ``"first"``, ``"tpose"`` or an integer."""
+    if reference == "first":
+        return 0
+    if reference == "tpose":
+        k = find_tpose_frame(motion)
+        if k is None:
+            raise InputError(motion.source, None, "calibration 'tpose' asked for, but the clip has no T-pose frame")
+        return k
+    try:
+        k = int(reference)
+    except (TypeError, ValueError):
+        raise InputError(motion.source, None, f"calibration reference must be 'first', 'tpose' or a frame index, got {reference!r}") from None
+    if not 0 <= k < motion.n_frames:
+        raise InputError(motion.source, None, f"calibration frame {k} outside the clip (0..{motion.n_frames - 1})")
+    return k
+
+
+def anatomical_rotations(motion: HumanMotion, reference: int = 0) -> dict[str, np.ndarray]:
+    """Anatomical world orientations (N, 3, 3) of every segment that can be calibrated.
+
+    Args:
+        motion: the captured motion (its own segment frames).
+        reference: index of the calibration frame.
+    """
+    pos_ref = {s: motion.positions[reference, i] for i, s in enumerate(motion.segments)}
+    frames = reference_frames(pos_ref)
+    out = {}
+    for seg, a_ref in frames.items():
+        i = motion.index(seg)
+        r_src = Rotation.from_quat(motion.orientations[:, i]).as_matrix()
+        offset = r_src[reference].T @ a_ref
+        out[seg] = r_src @ offset
+    return out

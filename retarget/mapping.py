@@ -1,0 +1,232 @@
+"""Kinematic mapping: human segment-pair rotations -> robot joint-chain angles.
+
+For each joint chain of the robot profile, the rotation of the human child segment relative to its
+parent segment (both anatomical frames, :mod:`retarget.calibration`) is decomposed into the angles of
+the chain's revolute joints, in chain order, about the joint axes read from the URDF.
+
+Frames. Anatomical frames are x forward, y left, z up when the person stands in the neutral posture
+(arms hanging, palms to the thighs). The robot's links are given the same convention at the
+profile's ``neutral`` configuration, so a chain's rotation is the product
+``R(w_1, d_1) R(w_2, d_2) R(w_3, d_3)`` of rotations about the joint axes ``w_i`` expressed in the
+parent's anatomical frame at neutral, with ``d_i = q_i - q_neutral_i``. Nothing is robot specific:
+a new robot needs a profile, not code.
+
+Decomposition:
+* one joint: the twist angle about its axis (swing-twist decomposition);
+* two joints: the best-fitting pair (closed-form start, then Gauss-Newton on the geodesic error);
+* three joints: closed-form generalised Euler (Davenport) angles; of the two solutions the one
+  nearest the previous frame (the first frame: the one inside the joint limits, nearest neutral).
+Axes that cannot represent the rotation (consecutive parallel axes) are a :class:`ProfileError`
+naming the chain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ik.robot import ChainSpec, Robot
+from retarget.errors import ProfileError
+from retarget.rotations import angle_about, axis_angle_matrix, log3, rotate_about, unit, wrap_near
+
+
+@dataclass(frozen=True)
+class ChainModel:
+    """A joint chain ready for decomposition.
+
+    Attributes:
+        spec: the profile entry.
+        joints: (k,) indices into ``Robot.joint_names``.
+        axes: (k, 3) unit joint axes in the parent's anatomical frame (= world at neutral).
+        neutral: (k,) joint angles at the anatomical neutral, rad.
+        lower, upper: (k,) position limits, rad.
+    """
+
+    spec: ChainSpec
+    joints: np.ndarray
+    axes: np.ndarray
+    neutral: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    def rotation(self, angles: np.ndarray) -> np.ndarray:
+        """Chain rotations (N, 3, 3) for absolute joint angles (N, k)."""
+        delta = np.atleast_2d(angles) - self.neutral
+        out = np.broadcast_to(np.eye(3), (delta.shape[0], 3, 3)).copy()
+        for i, axis in enumerate(self.axes):
+            out = out @ axis_angle_matrix(axis, delta[:, i])
+        return out
+
+
+_AXIS_INDEX = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+def _joint_axis_local(joint_model) -> np.ndarray:
+    short = joint_model.shortname()
+    if short in _AXIS_INDEX:
+        axis = np.zeros(3)
+        axis[_AXIS_INDEX[short]] = 1.0
+        return axis
+    if short == "JointModelRevoluteUnaligned":
+        return np.asarray(joint_model.extract().axis, dtype=float)
+    raise ProfileError(f"joint type {short} is not a revolute joint")
+
+
+def chain_models(robot: Robot) -> list[ChainModel]:
+    """Build every chain of the robot's profile, with axes read from the model at neutral."""
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.q_neutral)
+    base_rot = data.oMi[1].rotation
+    chains = []
+    for spec in robot.profile.chains:
+        axes, idx = [], []
+        for name in spec.joints:
+            jid = model.getJointId(name)
+            try:
+                local = _joint_axis_local(model.joints[jid])
+            except ProfileError as exc:
+                raise ProfileError(f"chain {spec.name}: {name}: {exc}") from None
+            axes.append(base_rot.T @ data.oMi[jid].rotation @ local)
+            idx.append(robot.joint_index(name))
+        axes = unit(np.array(axes))
+        for i in range(len(axes) - 1):
+            if abs(axes[i] @ axes[i + 1]) > 0.99:
+                raise ProfileError(
+                    f"chain {spec.name}: joints {spec.joints[i]} and {spec.joints[i + 1]} have parallel axes; "
+                    "the chain cannot be decomposed into independent angles")
+        idx = np.array(idx)
+        chains.append(ChainModel(spec, idx, axes, robot.joint_positions(robot.q_neutral)[idx],
+                                 robot.lower[idx], robot.upper[idx]))
+    return chains
+
+
+# ---------------------------------------------------------------------------------------------
+# Decomposition
+# ---------------------------------------------------------------------------------------------
+def twist_angle(rotations: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Twist angle (N,) of rotations (N, 3, 3) about a unit axis (swing-twist decomposition)."""
+    from scipy.spatial.transform import Rotation
+
+    quat = Rotation.from_matrix(rotations).as_quat()  # x, y, z, w
+    return 2.0 * np.arctan2(quat[:, :3] @ axis, quat[:, 3])
+
+
+def davenport_angles(rotations: np.ndarray, n1: np.ndarray, n2: np.ndarray, n3: np.ndarray) -> np.ndarray:
+    """Both solutions of R = R(n1, a) R(n2, b) R(n3, c).
+
+    Args:
+        rotations: (N, 3, 3).
+        n1, n2, n3: (3,) unit axes, consecutive ones not parallel.
+
+    Returns:
+        (2, N, 3) angles (a, b, c) of the two solution branches, rad.
+    """
+    c = np.einsum("i,nij,j->n", n1, rotations, n3)
+    a_coef = n1 @ n3 - (n1 @ n2) * (n2 @ n3)
+    b_coef = n1 @ np.cross(n2, n3)
+    d_coef = (n1 @ n2) * (n2 @ n3)
+    radius = np.hypot(a_coef, b_coef)
+    if radius < 1e-9:
+        raise ProfileError("axes unsuitable for a three-angle decomposition")
+    phi = np.arctan2(b_coef, a_coef)
+    spread = np.arccos(np.clip((c - d_coef) / radius, -1.0, 1.0))
+    out = np.empty((2, rotations.shape[0], 3))
+    u = rotations @ n3                                  # R n3
+    s = np.einsum("nji,j->ni", rotations, n1)           # R^T n1
+    for branch, sign in enumerate((1.0, -1.0)):
+        b = phi + sign * spread
+        v = rotate_about(n2, b, np.broadcast_to(n3, u.shape))
+        a = angle_about(n1, v, u)
+        t = rotate_about(n2, -b, np.broadcast_to(n1, s.shape))
+        cc = angle_about(n3, s, t)
+        out[branch] = np.stack([a, b, cc], axis=-1)
+    return out
+
+
+def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iterations: int = 6) -> np.ndarray:
+    """Gauss-Newton on the geodesic error ||log(R(delta)^T R)|| (delta: (N, k) relative angles)."""
+    delta = delta.copy()
+    k = len(axes)
+    for _ in range(iterations):
+        mats = [axis_angle_matrix(axes[i], delta[:, i]) for i in range(k)]
+        current = np.broadcast_to(np.eye(3), rotations.shape).copy()
+        for m in mats:
+            current = current @ m
+        residual = log3(np.swapaxes(current, -1, -2) @ rotations)   # in the chain's end frame
+        # d(end frame)/d(delta_i) in the end frame: (R_{i+1} ... R_k)^T axis_i
+        jac = np.empty(rotations.shape[:1] + (3, k))
+        tail = np.broadcast_to(np.eye(3), rotations.shape).copy()
+        for i in reversed(range(k)):
+            jac[:, :, i] = np.einsum("nji,j->ni", tail, axes[i])
+            tail = mats[i] @ tail
+        step = np.einsum("nij,nj->ni", np.linalg.pinv(jac), residual)
+        delta += step
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    return delta
+
+
+def decompose(rotations: np.ndarray, chain: ChainModel) -> np.ndarray:
+    """Absolute joint angles (N, k) of a chain whose rotations (N, 3, 3) are given.
+
+    Angles are continuous over frames (unwrapped), the first frame chosen inside the limits where
+    one solution is.
+    """
+    rotations = np.asarray(rotations, dtype=float)
+    axes = chain.axes
+    k = len(axes)
+    if k == 1:
+        delta = twist_angle(rotations, axes[0])[:, None]
+    elif k == 2:
+        n3 = unit(np.cross(axes[0], axes[1]))
+        start = davenport_angles(rotations, axes[0], axes[1], n3)
+        # the branch with the smaller residual third angle is the better start
+        third = np.abs(wrap_near(start[..., 2], 0.0))
+        pick = third[1] < third[0]
+        delta = np.where(pick[:, None], start[1][:, :2], start[0][:, :2])
+        delta = _refine(rotations, axes, delta)
+        delta = wrap_near(delta, 0.0)
+        return _continuous(delta[None], chain)
+    else:
+        try:
+            branches = davenport_angles(rotations, axes[0], axes[1], axes[2])
+        except ProfileError as exc:
+            raise ProfileError(f"chain {chain.name}: {exc}") from None
+        return _continuous(branches, chain)
+    return _continuous(delta[None], chain)
+
+
+def _continuous(branches: np.ndarray, chain: ChainModel) -> np.ndarray:
+    """Pick, frame by frame, the branch (B, N, k) nearest the previous frame; unwrap; absolutise.
+
+    Each candidate is shifted by multiples of 2 pi to lie near the previous frame (the first frame:
+    near the middle of the limits); a candidate outside the joint limits costs more than any
+    distance, so a solution inside the limits wins when there is one.
+    """
+    n_branch, n, k = branches.shape
+    lo = chain.lower - chain.neutral
+    hi = chain.upper - chain.neutral
+    mid = 0.5 * (lo + hi)
+    out = np.empty((n, k))
+
+    def cost(cands: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        violation = np.sum(np.maximum(cands - hi, 0.0) + np.maximum(lo - cands, 0.0), axis=-1)
+        return 1e3 * violation + np.sum(np.abs(cands - prev), axis=-1)
+
+    prev = np.zeros(k)
+    for t in range(n):
+        anchor = mid if t == 0 else prev
+        cands = wrap_near(branches[:, t], anchor)
+        # alternatives one turn away that may come back inside the limits
+        shifted = np.concatenate([cands, cands + 2 * np.pi, cands - 2 * np.pi])
+        c = cost(shifted, prev if t > 0 else np.zeros(k))
+        out[t] = shifted[int(np.argmin(c))]
+        prev = out[t]
+    return out + chain.neutral

@@ -1,0 +1,166 @@
+"""Kalman smoothing of joint-angle trajectories (filterpy).
+
+One linear Kalman filter over all J joints. Per joint the state is [angle, velocity]
+(``model="cv"``, constant velocity, white-noise acceleration) or [angle, velocity, acceleration]
+(``model="ca"``, constant acceleration, white-noise jerk); the state vector stacks the joints, so the
+state has 2J (or 3J) entries and the measurement is the J mapped angles.
+
+Noise defaults (documented, tuned on the real clips and on synthetic tests):
+* ``measurement_std`` = 0.02 rad (about 1.1 degrees): optical-mocap joint-angle noise after mapping;
+  body trackers (Kinect) are noisier, pass 0.05 for them.
+* ``process_std`` = 30 rad/s^2 (cv: acceleration spectral density sqrt(q)) or 600 rad/s^3 (ca): lets
+  the filter follow brisk human arm motion (peak joint accelerations of a few tens of rad/s^2) with a
+  causal lag of about 2-3 frames at 30 fps.
+
+Modes:
+* :func:`smooth_offline` -- forward filter + Rauch-Tung-Striebel smoother, for files (no lag).
+* :class:`CausalJointFilter` -- one frame at a time, for live streams.
+
+Invalid frames (dropouts, the validity mask) are predicted, not measured, joint by joint.
+Angles in rad, velocities in rad/s; arrays (N, J).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from retarget.errors import OptionError
+
+DEFAULT_MEASUREMENT_STD = 0.02
+DEFAULT_PROCESS_STD = {"cv": 30.0, "ca": 600.0}
+
+
+@dataclass(frozen=True)
+class SmoothedJoints:
+    """Kalman output: angles (N, J) rad, velocities (N, J) rad/s, accelerations (N, J) rad/s^2."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def _block_model(n_joints: int, dt: float, model: str, process_std: float):
+    """Transition F, process noise Q, measurement H for stacked per-joint states."""
+    if model == "cv":
+        f1 = np.array([[1.0, dt], [0.0, 1.0]])
+        q1 = process_std**2 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    elif model == "ca":
+        f1 = np.array([[1.0, dt, dt**2 / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        q1 = process_std**2 * np.array([
+            [dt**5 / 20, dt**4 / 8, dt**3 / 6],
+            [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+            [dt**3 / 6, dt**2 / 2, dt]])
+    else:
+        raise OptionError(f"unknown Kalman model {model!r} (use 'cv' or 'ca')")
+    m = f1.shape[0]
+    eye = np.eye(n_joints)
+    f = np.kron(eye, f1)
+    q = np.kron(eye, q1)
+    h = np.kron(eye, np.eye(1, m))
+    return f, q, h, m
+
+
+def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: float,
+                 process_std: float | None) -> tuple[KalmanFilter, int]:
+    if dt <= 0 or not np.isfinite(dt):
+        raise OptionError(f"time step must be positive, got {dt}")
+    if measurement_std <= 0:
+        raise OptionError(f"measurement noise must be positive, got {measurement_std}")
+    process_std = DEFAULT_PROCESS_STD.get(model, 1.0) if process_std is None else process_std
+    if process_std <= 0:
+        raise OptionError(f"process noise must be positive, got {process_std}")
+    n = first.shape[0]
+    f, q, h, m = _block_model(n, dt, model, process_std)
+    kf = KalmanFilter(dim_x=n * m, dim_z=n)
+    kf.F, kf.Q, kf.H = f, q, h
+    kf.R = np.eye(n) * measurement_std**2
+    x0 = np.zeros(n * m)
+    x0[::m] = first
+    kf.x = x0
+    p0 = np.kron(np.eye(n), np.diag([measurement_std**2] + [1.0] * (m - 1)))
+    kf.P = p0
+    return kf, m
+
+
+def _update_masked(kf: KalmanFilter, z: np.ndarray, mask: np.ndarray, measurement_std: float) -> None:
+    if mask.all():
+        kf.update(z)
+    elif mask.any():
+        h = kf.H[mask]
+        kf.update(z[mask], R=np.eye(int(mask.sum())) * measurement_std**2, H=h)
+    # nothing measured: the prediction stands
+
+
+def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
+                   measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None) -> SmoothedJoints:
+    """Forward Kalman filter and RTS smoother over a whole clip.
+
+    Args:
+        angles: (N, J) mapped joint angles, rad.
+        fps: frame rate, Hz.
+        valid: (N, J) bool, False where the angle was not measured (predicted instead).
+        model: ``"cv"`` or ``"ca"``.
+    """
+    angles = np.asarray(angles, dtype=float)
+    n, j = angles.shape
+    valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    first = np.array([angles[valid[:, i], i][0] if valid[:, i].any() else angles[0, i] for i in range(j)])
+    kf, m = _make_filter(first, 1.0 / fps, model, measurement_std, process_std)
+    xs = np.empty((n, j * m))
+    ps = np.empty((n, j * m, j * m))
+    for k in range(n):
+        if k > 0:
+            kf.predict()
+        _update_masked(kf, angles[k], valid[k], measurement_std)
+        xs[k] = kf.x
+        ps[k] = kf.P
+    xs, _, _, _ = kf.rts_smoother(xs, ps)
+    return _split(xs, j, m)
+
+
+def _split(xs: np.ndarray, j: int, m: int) -> SmoothedJoints:
+    xs = xs.reshape(xs.shape[0], j, m)
+    acc = xs[..., 2] if m == 3 else np.gradient(xs[..., 1], axis=0) * 0.0
+    return SmoothedJoints(xs[..., 0].copy(), xs[..., 1].copy(), acc.copy())
+
+
+class CausalJointFilter:
+    """Frame-by-frame joint-angle Kalman filter for live streams.
+
+    ``step(angles, valid)`` takes one frame (J,) and returns the filtered (angles, velocities);
+    invalid joints are predicted.
+    """
+
+    def __init__(self, first: np.ndarray, fps: float, model: str = "cv",
+                 measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None):
+        first = np.asarray(first, dtype=float)
+        self._kf, self._m = _make_filter(first, 1.0 / fps, model, measurement_std, process_std)
+        self._n = first.shape[0]
+        self._std = measurement_std
+        self._started = False
+
+    def step(self, angles: np.ndarray, valid: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        angles = np.asarray(angles, dtype=float)
+        mask = np.ones(self._n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+        if self._started:
+            self._kf.predict()
+        self._started = True
+        _update_masked(self._kf, angles, mask, self._std)
+        x = self._kf.x.reshape(self._n, self._m)
+        return x[:, 0].copy(), x[:, 1].copy()
+
+
+def smooth_causal(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
+                  measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None) -> SmoothedJoints:
+    """Run :class:`CausalJointFilter` over a clip (what a live stream would have seen)."""
+    angles = np.asarray(angles, dtype=float)
+    valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    filt = CausalJointFilter(angles[0], fps, model, measurement_std, process_std)
+    pos = np.empty_like(angles)
+    vel = np.empty_like(angles)
+    for k in range(angles.shape[0]):
+        pos[k], vel[k] = filt.step(angles[k], valid[k])
+    return SmoothedJoints(pos, vel, np.gradient(vel, 1.0 / fps, axis=0) if len(vel) > 1 else np.zeros_like(vel))

@@ -1,0 +1,87 @@
+"""Zero-moment point: from the LIPM relation, and exactly from full multibody dynamics.
+
+World frame, z up, ground at ``z_ground`` (m). ZMPs are (x, y) in metres.
+
+Multibody ZMP: Pinocchio's recursive Newton-Euler algorithm on the floating-base model gives, in
+its first six entries, the spatial force that must act on the free-flyer joint for the motion
+(q, v, a) to happen; with no other external forces this is the wrench the ground must supply. Moved
+to the world origin, (f, n), the ZMP on the ground plane is
+``p_x = (z_g f_x - n_y) / f_z``, ``p_y = (n_x + z_g f_y) / f_z``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+GRAVITY = 9.81
+
+
+def lipm_zmp(com: np.ndarray, com_acc: np.ndarray, z_ground: float = 0.0, variable_height: bool = False,
+             gravity: float = GRAVITY) -> np.ndarray:
+    """ZMP (N, 2) from the linear inverted pendulum: p = x_com - x_com'' / w2.
+
+    Args:
+        com: (N, 3) centre of mass, m.
+        com_acc: (N, 3) its acceleration, m/s^2.
+        variable_height: w2 = (z'' + g) / (z - z_ground) instead of g / (z - z_ground).
+    """
+    com = np.atleast_2d(com)
+    com_acc = np.atleast_2d(com_acc)
+    height = com[:, 2] - z_ground
+    w2 = (com_acc[:, 2] + gravity) / height if variable_height else gravity / height
+    return com[:, :2] - com_acc[:, :2] / w2[:, None]
+
+
+def contact_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Ground wrench (6,) [f, n] at the world origin, world frame (N, N m), for motion (q, v, a)."""
+    tau = pin.rnea(model, data, q, v, a)
+    world = data.liMi[1].act(pin.Force(tau[:6]))  # root joint: liMi is its world placement
+    return np.concatenate([world.linear, world.angular])
+
+
+def zmp_from_wrench(wrench: np.ndarray, z_ground: float = 0.0) -> np.ndarray:
+    """ZMP (..., 2) of wrenches (..., 6) [f, n] expressed at the world origin."""
+    f, n = wrench[..., :3], wrench[..., 3:]
+    px = (z_ground * f[..., 0] - n[..., 1]) / f[..., 2]
+    py = (n[..., 0] + z_ground * f[..., 1]) / f[..., 2]
+    return np.stack([px, py], axis=-1)
+
+
+def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                  z_ground: float = 0.0) -> np.ndarray:
+    """Multibody ZMP (2,) of one frame."""
+    return zmp_from_wrench(contact_wrench(model, data, q, v, a), z_ground)
+
+
+def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities and accelerations (N, nv) of a configuration trajectory (N, nq) on the manifold.
+
+    Central differences inside, one-sided at the ends: v_k = (q_{k+1} (-) q_{k-1}) / 2dt,
+    a_k = ((q_{k+1} (-) q_k) - (q_k (-) q_{k-1})) / dt^2 (velocities in the local frame of the base,
+    as Pinocchio expects).
+    """
+    n = len(configurations)
+    dt = 1.0 / fps
+    steps = np.array([pin.difference(model, configurations[k], configurations[k + 1]) for k in range(n - 1)]) / dt
+    if n == 1:
+        zero = np.zeros((1, model.nv))
+        return zero, zero
+    v = np.empty((n, model.nv))
+    v[0] = steps[0]
+    v[-1] = steps[-1]
+    v[1:-1] = 0.5 * (steps[:-1] + steps[1:])
+    a = np.zeros((n, model.nv))
+    a[1:-1] = (steps[1:] - steps[:-1]) / dt
+    if n > 2:
+        a[0] = a[1]
+        a[-1] = a[-2]
+    return v, a
+
+
+def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
+    """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
+    data = model.createData()
+    v, a = finite_difference_motion(model, configurations, fps)
+    return np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
+                     for k in range(len(configurations))])
