@@ -26,8 +26,8 @@ from ik.robot import Robot
 from ik.solvers import make_solver
 from ik.tasks import BaseOrientationTask, ComTask, Configuration, FrameTask, PostureTask
 from stabiliser.lipm import LipmController, LipmGains
-from stabiliser.support import polygon_centre, support_polygon
-from stabiliser.zmp import finite_difference_motion, multibody_zmp
+from stabiliser.support import polygon_centre, signed_distance, support_polygon
+from stabiliser.zmp import finite_difference_motion, multibody_zmp, zmp_constraint
 
 
 @dataclass
@@ -42,17 +42,26 @@ class BalanceOptions:
         posture_gain: imitation posture feedback.
         base_gain: base orientation feedback (secondary).
         velocity_margin: fraction of the URDF velocity limit the QP may use.
+        sole_projection: after each step, one Gauss-Newton correction (minimal-norm, joints kept
+            inside their limits) puts the soles back on their placements, removing the
+            second-order drift of the velocity integration.
         base_weight: QP weight of the base angular velocity in the imitation objective.
+        zmp_margin: the QP keeps the multibody ZMP this far (m) inside the support polygon as a hard
+            constraint, linearised per frame (``stabiliser.zmp.zmp_constraint``); 0 disables it.
+            The pinv solver has no such constraint (it is the paper's reference form).
     """
 
     solver: str = "qp"
     lipm: LipmGains = field(default_factory=LipmGains)
-    sole_gain: float = 0.5
+    sole_gain: float = 1.0
     com_height_gain: float = 5.0
     posture_gain: float = 10.0
     base_gain: float = 4.0
     velocity_margin: float = 0.95
     base_weight: float = 1.0
+    zmp_margin: float = 0.025
+    zmp_iterations: int = 4
+    sole_projection: bool = True
 
 
 @dataclass
@@ -168,9 +177,30 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
         bad = lower > upper
         lower[bad] = upper[bad] = 0.0
 
-        result = solver.solve(a, b, v_sec, lower, upper, weights=weights, com_rows=3)
+        v_prev = pin.difference(model, qs[k - 1], qs[k]) * fps if k > 0 else np.zeros(model.nv)
+        use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
+        q_now = config.q.copy()
+        guess, offset = None, np.zeros(model.nv)
+        for _ in range(opts.zmp_iterations if use_zmp else 1):
+            if use_zmp:
+                g, h = zmp_constraint(model, rzmp_data, q_now, v_prev, dt, polygon, opts.zmp_margin, guess)
+                result = solver.solve(a, b, v_sec, lower, upper, weights=weights, com_rows=3, g=g, h=h - g @ offset)
+            else:
+                result = solver.solve(a, b, v_sec, lower, upper, weights=weights, com_rows=3)
+            q = pin.integrate(model, q_now, result.velocity * dt)
+            if opts.sole_projection:
+                config.update(q)
+                q = _project_soles(model, config, soles, robot)
+            if not use_zmp:
+                break
+            # the velocity actually realised (projection included) decides frame k's ZMP
+            v_eff = pin.difference(model, q_now, q) * fps
+            zmp_k = multibody_zmp(model, rzmp_data, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
+            if result.relaxed or signed_distance(zmp_k[None], polygon)[0] >= opts.zmp_margin - 1e-3:
+                break
+            offset = v_eff - result.velocity
+            guess = v_eff
         relaxed += int(result.relaxed)
-        q = pin.integrate(model, config.q, result.velocity * dt)
         config.update(q)
         qs[k + 1] = q
         coms[k + 1] = config.com
@@ -178,3 +208,15 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
             progress(k + 2)
     v_all, _ = finite_difference_motion(model, qs, fps)
     return BalancedMotion(qs, v_all, coms, zmp_ref, polygon, centre, relaxed)
+
+
+def _project_soles(model: pin.Model, config: Configuration, soles: list[FrameTask], robot: Robot) -> np.ndarray:
+    """One minimal-norm Gauss-Newton step on the sole placement errors; joints clamped to limits."""
+    err = np.concatenate([t.error(config) for t in soles])
+    if np.max(np.abs(err)) < 1e-10:
+        return config.q
+    jac = np.vstack([t.jacobian(config) for t in soles])
+    step = -np.linalg.lstsq(jac, err, rcond=None)[0]
+    q = pin.integrate(model, config.q, step)
+    q[robot.idx_q] = np.clip(q[robot.idx_q], robot.lower, robot.upper)
+    return q

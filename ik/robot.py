@@ -157,7 +157,7 @@ class Robot:
         self.upper = m.upperPositionLimit[self.idx_q].copy()
         self.velocity_limit = m.velocityLimit[self.idx_v].copy()
         self.sole_frame_ids = {side: m.getFrameId(s.frame) for side, s in profile.soles.items()}
-        self.q_neutral = self._configuration_from(profile.neutral)
+        self.q_neutral = self._straighten_hinges(self._configuration_from(profile.neutral))
         self.q_standing = self._place_on_ground(self._configuration_from(profile.standing))
         self.q_neutral[:7] = self.q_standing[:7]
 
@@ -203,6 +203,40 @@ class Robot:
         q = pin.neutral(self.model)
         for name, value in values.items():
             q[self.model.joints[self.model.getJointId(name)].idx_q] = value
+        return q
+
+    def _straighten_hinges(self, q: np.ndarray) -> np.ndarray:
+        """Set elbow and knee joints the profile's ``neutral`` leaves out to where the limb is straight.
+
+        A limb is straight when its three landmarks (shoulder, elbow, wrist; hip, knee, ankle) are
+        collinear; link offsets make that differ from zero (TALOS: about +8.5 degrees at the elbow,
+        outside its range, which is fine for a reference geometry).
+        """
+        from scipy.optimize import minimize_scalar
+
+        lm = self.profile.landmarks
+        m = self.model
+        data = m.createData()
+        for side in ("left", "right"):
+            for a, b, c in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
+                names = [lm.get(f"{side}_{x}") for x in (a, b, c)]
+                if None in names or names[1] in self.profile.neutral:
+                    continue
+                jid = m.getJointId(names[1])
+                iq = m.joints[jid].idx_q
+                ids = [m.getJointId(n) for n in names]
+
+                def bend(angle: float) -> float:
+                    qq = q.copy()
+                    qq[iq] = angle
+                    pin.forwardKinematics(m, data, qq)
+                    p0, p1, p2 = (data.oMi[i].translation for i in ids)
+                    u, v = p1 - p0, p2 - p1
+                    return -float(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)))
+
+                res = minimize_scalar(bend, bounds=(q[iq] - np.pi / 2, q[iq] + np.pi / 2), method="bounded",
+                                      options={"xatol": 1e-10})
+                q[iq] = res.x
         return q
 
     def _place_on_ground(self, q: np.ndarray) -> np.ndarray:

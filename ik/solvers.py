@@ -17,7 +17,8 @@ Solvers:
 * :class:`QPSolver` (``"qp"``, proxsuite): ``min 1/2 ||W (v - v_sec)||^2 + 1/2 eps ||v||^2`` subject
   to ``A v = b`` and the bounds, so limits hold by construction. If the primary task cannot be met
   inside the bounds, the CoM rows move into the objective with a large weight (the soles stay
-  equality constraints) and the step is flagged ``relaxed``.
+  equality constraints), then the ZMP constraint is dropped, then the soles become soft too; any
+  such step is flagged ``relaxed`` and counted in the summary.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ class PseudoInverseSolver:
         self.damping = damping
 
     def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              weights: np.ndarray | None = None, com_rows: int = 3) -> SolverResult:
+              weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
+              h: np.ndarray | None = None) -> SolverResult:
         a_pinv = damped_pinv(a, self.damping)
         v = a_pinv @ b
         null = np.eye(a.shape[1]) - a_pinv @ a
@@ -80,35 +82,63 @@ class QPSolver:
         self._warm: np.ndarray | None = None
 
     def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              weights: np.ndarray | None = None, com_rows: int = 3) -> SolverResult:
-        from proxsuite import proxqp
-
+              weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
+              h: np.ndarray | None = None) -> SolverResult:
+        """Solve; ``g v <= h`` are extra hard inequalities (the ZMP constraint), dropped only as a last resort."""
         n = a.shape[1]
         w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
-        h = np.diag(w + self.regularisation)
-        g = -(w * v_sec)
+        hess = np.diag(w + self.regularisation)
+        grad = -(w * v_sec)
         big = 1e6
         lo = np.where(np.isfinite(lower), lower, -big)
         hi = np.where(np.isfinite(upper), upper, big)
-        eye = np.eye(n)
-        res = proxqp.dense.solve(h, g, a, b, eye, lo, hi, x=self._warm, eps_abs=1e-9, max_iter=2000,
-                                 initial_guess=proxqp.InitialGuess.WARM_START if self._warm is not None
-                                 else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS)
-        v = np.asarray(res.x)
-        ok = res.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
-        residual = float(np.linalg.norm(a @ v - b)) if ok else np.inf
-        if ok and residual < 1e-6 and np.all(v >= lo - 1e-7) and np.all(v <= hi + 1e-7):
+        # (rows of A made soft, keep g v <= h): all hard; CoM soft; CoM soft without the ZMP
+        # constraint; everything soft (the soles too) as the last resort.
+        m = a.shape[0]
+        attempts = [(0, True), (com_rows, True), (com_rows, False), (m, False)]
+        if g is None:
+            attempts = [(0, False), (com_rows, False), (m, False)]
+        for soft, with_g in attempts:
+            v = self._qp(hess, grad, a, b, lo, hi, g if with_g else None, h if with_g else None, soft)
+            if v is None:
+                continue
+            residual = float(np.linalg.norm(a @ v - b))
+            if soft < m and float(np.linalg.norm(a[soft:] @ v - b[soft:])) > 1e-6:
+                continue
             self._warm = v
-            return SolverResult(np.clip(v, lo, hi), False, residual)
-        # relax: CoM rows into the objective, soles stay hard
-        a_com, b_com = a[:com_rows], b[:com_rows]
-        a_eq, b_eq = a[com_rows:], b[com_rows:]
-        h2 = h + self.relax_weight * a_com.T @ a_com
-        g2 = g - self.relax_weight * a_com.T @ b_com
-        res = proxqp.dense.solve(h2, g2, a_eq, b_eq, eye, lo, hi, eps_abs=1e-9, max_iter=4000)
-        v = np.clip(np.asarray(res.x), lo, hi)
+            return SolverResult(np.clip(v, lo, hi), soft > 0 or (g is not None and not with_g), residual)
         self._warm = None
-        return SolverResult(v, True, float(np.linalg.norm(a @ v - b)))
+        return SolverResult(np.clip(v_sec, lo, hi), True, float(np.linalg.norm(a @ v_sec - b)))
+
+    def _qp(self, hess, grad, a, b, lo, hi, g, h, soft: int):
+        from proxsuite import proxqp
+
+        n = a.shape[1]
+        if soft:
+            a_soft, b_soft = a[:soft], b[:soft]
+            hess = hess + self.relax_weight * a_soft.T @ a_soft
+            grad = grad - self.relax_weight * a_soft.T @ b_soft
+            a, b = a[soft:], b[soft:]
+            if a.shape[0] == 0:
+                a, b = None, None
+        c = np.eye(n)
+        l, u = lo, hi
+        if g is not None:
+            c = np.vstack([c, g])
+            l = np.concatenate([lo, np.full(len(h), -1e12)])
+            u = np.concatenate([hi, h])
+        guess = proxqp.InitialGuess.WARM_START if self._warm is not None else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        res = proxqp.dense.solve(hess, grad, a, b, c, l, u, x=self._warm, eps_abs=1e-9, max_iter=4000,
+                                 initial_guess=guess)
+        if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return None
+        v = np.asarray(res.x)
+        tol = 1e-6
+        if np.any(v < lo - tol) or np.any(v > hi + tol):
+            return None
+        if g is not None and np.any(g @ v > h + 1e-6 * (1 + np.abs(h))):
+            return None
+        return v
 
 
 def make_solver(name: str):

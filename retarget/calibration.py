@@ -11,6 +11,9 @@ of every segment:
   segment's neutral bone direction (down for arm and leg segments, up for the neck, sideways for a
   clavicle) onto its measured bone direction -- the reference posture is taken to have no twist
   relative to the parent (arms down: palms to the thighs; T-pose: palms down);
+* except that an upper arm (thigh) whose elbow (knee) is bent by more than 20 degrees at the
+  reference frame takes its twist from the hinge: its y axis is the elbow's flexion axis, so that
+  elbow flexion is a pure rotation about the robot's elbow axis;
 * feet: z up, x along the foot (ankle to toes); segments with no distal joint (head, hands, toes)
   take their parent's frame.
 
@@ -111,6 +114,9 @@ def reference_frames(positions: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             measured = p[child] - p[seg]
             if np.linalg.norm(measured) > 1e-6:
                 frames[seg] = swing(neutral_dir, measured, fallback_axis=pf[:, 0]) @ pf
+                hinge = _hinge_axis(p, seg)
+                if hinge is not None:
+                    frames[seg] = frame_from_axes(-measured, hinge)
                 continue
         frames[seg] = pf.copy()
     for side in ("left", "right"):
@@ -128,6 +134,29 @@ def reference_frames(positions: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             if toes in p:
                 frames[toes] = frames[foot].copy()
     return frames
+
+
+#: Limb segments whose twist at the reference frame is set by the hinge below them (elbow, knee).
+HINGE_CHILD = {"left_upper_arm": "left_forearm", "right_upper_arm": "right_forearm",
+               "left_thigh": "left_shank", "right_thigh": "right_shank"}
+HINGE_MIN_ANGLE = np.radians(20.0)
+
+
+def _hinge_axis(p: dict[str, np.ndarray], seg: str) -> np.ndarray | None:
+    """Flexion axis of the hinge below ``seg`` (elbow for the upper arm), when it is bent enough.
+
+    The axis is the segment's y: flexion is a rotation about -y that swings the distal bone forward
+    (``y = unit(distal x proximal)``). Below ``HINGE_MIN_ANGLE`` the plane is ill-defined: None.
+    """
+    mid = HINGE_CHILD.get(seg)
+    end = SEGMENT_CHILD.get(mid) if mid else None
+    if mid is None or end is None or mid not in p or end not in p or seg not in p:
+        return None
+    upper = unit(p[mid] - p[seg])
+    lower = unit(p[end] - p[mid])
+    if np.arccos(np.clip(upper @ lower, -1.0, 1.0)) < HINGE_MIN_ANGLE:
+        return None
+    return unit(np.cross(lower, upper))
 
 
 def find_tpose_frame(motion: HumanMotion, max_frames: int = 5) -> int | None:

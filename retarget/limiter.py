@@ -3,8 +3,9 @@
 Given target joint angles per frame, the limiter produces a trajectory that follows them as closely
 as the limits allow:
 
-* speed: |q'| <= v_max = ``velocity_factor`` x the URDF velocity limit (default factor 0.5, so a
-  retargeted motion keeps half the actuator speed in reserve for balance corrections);
+* speed: |q'| <= v_max = ``velocity_factor`` x the URDF velocity limit (default factor 0.8: a
+  retargeted motion keeps a fifth of the actuator speed in reserve for the balance corrections the
+  inverse kinematics adds; brisk human elbow motion reaches 4-5 rad/s, about TALOS's limit);
 * position: inside [lower + margin, upper - margin] (default margin 0.01 rad);
 * deceleration zone: within ``zone`` rad of a position limit (default 0.15 rad, about 8.6 degrees)
   the speed allowed *towards* that limit falls linearly with the remaining distance, reaching zero at
@@ -23,7 +24,7 @@ import numpy as np
 
 from retarget.errors import OptionError
 
-DEFAULT_VELOCITY_FACTOR = 0.5
+DEFAULT_VELOCITY_FACTOR = 0.8
 DEFAULT_ZONE = 0.15
 DEFAULT_MARGIN = 0.01
 

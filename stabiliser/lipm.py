@@ -19,7 +19,10 @@ measured ZMP sits on the polygon centre, removing the offset that arm motion and
 cause. With ``k_xi = 0`` and the integral term alone this reduces to the paper's structure.
 
 Gains (defaults work on every real clip, both robots):
-* ``gamma`` = 2.0 1/s: ZMP integral gain (time constant 0.5 s);
+* ``gamma`` = 0.5 1/s: ZMP integral gain (time constant 2 s). The measured ZMP arrives one frame
+  late (it needs the next configuration for its acceleration), so a brisk integral destabilises
+  the loop: on the real clips gamma = 5 diverged, 2 cost 5-10 mm of mean ZMP-centre distance
+  against 0.5;
 * ``k_xi`` = 4.0 1/s: DCM convergence rate (time constant 0.25 s);
 * ``com_height``: z_c, the standing CoM height (m), from the robot; ``variable_height`` uses
   w2 = (z_com'' + g) / (z_com - z_ground) instead.
@@ -39,7 +42,7 @@ from stabiliser.zmp import GRAVITY
 class LipmGains:
     """ZMP integral gain gamma (1/s), DCM gain k_xi (1/s), integral clamp (m)."""
 
-    gamma: float = 2.0
+    gamma: float = 0.5
     k_xi: float = 4.0
     integral_limit: float = 0.05
     variable_height: bool = False

@@ -85,3 +85,50 @@ def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_g
     v, a = finite_difference_motion(model, configurations, fps)
     return np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
                      for k in range(len(configurations))])
+
+
+def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
+                   polygon: np.ndarray, margin: float, v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Linear constraint ``G v <= h`` keeping the multibody ZMP of frame k ``margin`` inside the polygon.
+
+    The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central
+    velocity ``(v_prev + v) / 2`` and acceleration ``(v - v_prev) / dt`` (the differences the
+    reported ZMP uses, :func:`finite_difference_motion`); the base rows of RNEA are linearised in
+    ``v`` about ``v_guess`` (default ``v_prev``; mass matrix and RNEA velocity derivatives), then
+    moved to the world origin. Re-linearising about the solution (sequential QP) makes it exact. For each polygon edge with outward normal n and
+    offset d, ``n . p_zmp <= d - margin`` is ``n_y n_x^w - n_x n_y^w - (d - margin) f_z <= 0``, linear
+    in the wrench (ground at z = 0, f_z > 0).
+
+    Args:
+        polygon: (K, 2) support polygon, counter-clockwise, world, m.
+        margin: required distance from the boundary, m.
+
+    Returns:
+        G (K, nv), h (K,).
+    """
+    from stabiliser.support import _halfplanes
+
+    # tau(v) = rnea(q, (v_prev + v) / 2, (v - v_prev) / dt), linearised at v = v_guess
+    v_g = v_prev if v_guess is None else v_guess
+    v_c = 0.5 * (v_prev + v_g)
+    a_g = (v_g - v_prev) / dt
+    pin.computeRNEADerivatives(model, data, q, v_c, a_g)
+    mass = np.triu(data.M) + np.triu(data.M, 1).T
+    slope = (0.5 * data.dtau_dv + mass / dt)[:6]
+    tau_g = pin.rnea(model, data, q, v_c, a_g)[:6]
+    rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    pos = q[:3]
+    skew = np.array([[0.0, -pos[2], pos[1]], [pos[2], 0.0, -pos[0]], [-pos[1], pos[0], 0.0]])
+    to_world = np.zeros((6, 6))
+    to_world[:3, :3] = rot
+    to_world[3:, 3:] = rot
+    to_world[3:, :3] = skew @ rot
+    normals, offsets = _halfplanes(polygon)
+    rows = np.zeros((len(normals), 6))
+    rows[:, 2] = -(offsets - margin)
+    rows[:, 3] = normals[:, 1]
+    rows[:, 4] = -normals[:, 0]
+    rw = rows @ to_world
+    g = rw @ slope
+    h = -rw @ (tau_g - slope @ v_g)
+    return g, h

@@ -10,11 +10,10 @@ soles:
   left:  {frame: left_sole, parent: left_ankle_roll_link, offset: [0.0, 0.0, -0.035], x: [-0.05, 0.12], y: [-0.025, 0.025]}
   right: {frame: right_sole, parent: right_ankle_roll_link, offset: [0.0, 0.0, -0.035], x: [-0.05, 0.12], y: [-0.025, 0.025]}
 
-# Anatomical neutral. At the all-zero configuration the G1 forearms point forward (elbow 90 deg
-# flexed); the arm hangs straight at elbow = +pi/2.
-neutral:
-  left_elbow_joint: 1.5707963
-  right_elbow_joint: 1.5707963
+# Anatomical neutral. Elbows and knees not listed here are set to where the limb is straight
+# (landmarks collinear): at the all-zero configuration the G1 forearms point forward, so the
+# straight arm is found near elbow = +pi/2.
+neutral: {}
 
 standing:
   left_hip_pitch_joint: -0.2

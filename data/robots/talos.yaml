@@ -8,7 +8,8 @@ soles:
   right: {frame: right_sole_link, x: [-0.11, 0.10], y: [-0.069, 0.069]}
 
 # Anatomical neutral: standing straight, arms hanging, palms to the thighs. Joint axes for the
-# mapping are read from the model in this configuration. Unlisted joints: 0.
+# mapping are read from the model in this configuration. Unlisted joints: 0, except elbows and
+# knees, which are set to where the limb is straight (landmarks collinear).
 neutral: {}
 
 # Standing configuration (TALOS half-sitting legs, arms down clear of the thighs). The base height is

@@ -1,0 +1,202 @@
+"""Trajectory: the project's one exchange format (NPZ, also CSV).
+
+NPZ keys (N frames at constant ``fps``, J actuated joints, K polygon vertices):
+
+============== ========= =====================================================================
+key            shape     meaning
+============== ========= =====================================================================
+fps            ()        frames per second; t_k = k / fps
+robot          ()        robot name (str)
+joint_names    (J,)      actuated joints, in the model's order (str)
+base_position  (N, 3)    floating-base position, world, m
+base_orientation (N, 4)  floating-base orientation, quaternion x, y, z, w, world
+joint_positions (N, J)   rad
+joint_velocities (N, J)  rad/s
+com            (N, 3)    centre of mass, world, m
+zmp            (N, 2)    multibody ZMP on the ground, world, m
+support_polygon (K, 2)   support polygon vertices (counter-clockwise), world, m
+metadata       ()        JSON text: source, tool version, options, summary figures
+============== ========= =====================================================================
+
+CSV: one row per frame, header ``time,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,
+<joint names...>,<joint names with _vel...>,com_x,com_y,com_z,zmp_x,zmp_y``; the lines before the
+header start with ``#`` and carry ``fps``, ``robot``, ``support_polygon`` and ``metadata`` as JSON.
+
+Files are written to a temporary file and renamed, so a failed write leaves no partial output.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from retarget.errors import InputError
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Trajectory:
+    """A robot trajectory sampled at a constant rate (see the module docstring for the fields)."""
+
+    fps: float
+    robot: str
+    joint_names: list[str]
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    com: np.ndarray
+    zmp: np.ndarray
+    support_polygon: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.joint_positions.shape[0])
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.n_frames) / self.fps
+
+    def configurations(self) -> np.ndarray:
+        """(N, 7 + J) Pinocchio configurations [base position, quaternion x,y,z,w, joints]."""
+        return np.hstack([self.base_position, self.base_orientation, self.joint_positions])
+
+    # ------------------------------------------------------------------------------------------
+    def save(self, path: str | Path, format: str | None = None) -> Path:
+        """Write the trajectory (``format``: ``"npz"`` or ``"csv"``; default from the suffix)."""
+        path = Path(path)
+        fmt = format or ("csv" if path.suffix.lower() == ".csv" else "npz")
+        if fmt == "npz":
+            buf = io.BytesIO()
+            np.savez_compressed(
+                buf, fps=np.float64(self.fps), robot=np.str_(self.robot), joint_names=np.array(self.joint_names),
+                base_position=self.base_position, base_orientation=self.base_orientation,
+                joint_positions=self.joint_positions, joint_velocities=self.joint_velocities,
+                com=self.com, zmp=self.zmp, support_polygon=self.support_polygon,
+                metadata=np.str_(json.dumps(self.metadata, default=_json_default)),
+                format_version=np.int64(FORMAT_VERSION))
+            data = buf.getvalue()
+        elif fmt == "csv":
+            data = self._csv_text().encode()
+        else:
+            raise ValueError(f"unknown trajectory format {fmt!r} (npz or csv)")
+        atomic_write(path, data)
+        return path
+
+    def _csv_text(self) -> str:
+        out = io.StringIO()
+        out.write(f"# fps: {json.dumps(self.fps)}\n# robot: {json.dumps(self.robot)}\n")
+        out.write(f"# support_polygon: {json.dumps(self.support_polygon.tolist())}\n")
+        out.write(f"# metadata: {json.dumps(self.metadata, default=_json_default)}\n")
+        writer = csv.writer(out, lineterminator="\n")
+        header = ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"]
+        header += list(self.joint_names) + [f"{n}_vel" for n in self.joint_names]
+        header += ["com_x", "com_y", "com_z", "zmp_x", "zmp_y"]
+        writer.writerow(header)
+        table = np.hstack([self.times[:, None], self.base_position, self.base_orientation, self.joint_positions,
+                           self.joint_velocities, self.com, self.zmp])
+        for row in table:
+            writer.writerow([f"{v:.9g}" for v in row])
+        return out.getvalue()
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write bytes to ``path`` through a temporary file in the same folder, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+_NPZ_KEYS = ("fps", "robot", "joint_names", "base_position", "base_orientation", "joint_positions",
+             "joint_velocities", "com", "zmp", "support_polygon", "metadata")
+
+
+def load_trajectory(path: str | Path) -> Trajectory:
+    """Read a trajectory written by :meth:`Trajectory.save` (NPZ or CSV)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, None, "no such file")
+    if path.suffix.lower() == ".csv":
+        return _load_csv(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in _NPZ_KEYS if k not in z.files]
+            if missing:
+                raise InputError(path, None, f"not a trajectory file: keys {missing} missing")
+            traj = Trajectory(
+                fps=float(z["fps"]), robot=str(z["robot"]), joint_names=[str(n) for n in z["joint_names"]],
+                base_position=z["base_position"], base_orientation=z["base_orientation"],
+                joint_positions=z["joint_positions"], joint_velocities=z["joint_velocities"], com=z["com"],
+                zmp=z["zmp"], support_polygon=z["support_polygon"], metadata=json.loads(str(z["metadata"])))
+    except InputError:
+        raise
+    except Exception as exc:  # zipfile/numpy raise many types on a damaged file
+        raise InputError(path, None, f"cannot read trajectory ({type(exc).__name__}: {exc})") from None
+    _check(traj, path)
+    return traj
+
+
+def _load_csv(path: Path) -> Trajectory:
+    meta: dict[str, Any] = {}
+    try:
+        lines = path.read_text().splitlines()
+        body_start = 0
+        for i, line in enumerate(lines):
+            if line.startswith("#"):
+                key, _, value = line[1:].partition(":")
+                meta[key.strip()] = json.loads(value)
+            else:
+                body_start = i
+                break
+        header = next(csv.reader([lines[body_start]]))
+        rows = np.array([[float(v) for v in r] for r in csv.reader(lines[body_start + 1:]) if r])
+    except (OSError, ValueError, IndexError, StopIteration) as exc:
+        raise InputError(path, None, f"cannot read trajectory CSV ({exc})") from None
+    j = (len(header) - 13) // 2
+    names = header[8:8 + j]
+    traj = Trajectory(
+        fps=float(meta.get("fps", 0)), robot=str(meta.get("robot", "")), joint_names=names,
+        base_position=rows[:, 1:4], base_orientation=rows[:, 4:8], joint_positions=rows[:, 8:8 + j],
+        joint_velocities=rows[:, 8 + j:8 + 2 * j], com=rows[:, 8 + 2 * j:11 + 2 * j], zmp=rows[:, 11 + 2 * j:13 + 2 * j],
+        support_polygon=np.array(meta.get("support_polygon", np.zeros((0, 2)))), metadata=meta.get("metadata", {}))
+    _check(traj, path)
+    return traj
+
+
+def _check(traj: Trajectory, path: Path) -> None:
+    n, j = traj.joint_positions.shape
+    shapes = {"base_position": (n, 3), "base_orientation": (n, 4), "joint_velocities": (n, j), "com": (n, 3),
+              "zmp": (n, 2)}
+    for key, shape in shapes.items():
+        if getattr(traj, key).shape != shape:
+            raise InputError(path, None, f"{key} has shape {getattr(traj, key).shape}, expected {shape}")
+    if len(traj.joint_names) != j or traj.fps <= 0:
+        raise InputError(path, None, "joint names or fps inconsistent with the data")
