@@ -1,0 +1,35 @@
+"""Text summary of a conversion (what ``retarget convert`` prints)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
+    """The conversion summary as text: frames, time, foot drift, ZMP, limits, fidelity, warnings."""
+    fid = s["fidelity"]
+    lines = []
+    if out is not None:
+        lines.append(f"wrote       {out}")
+    lines += [
+        f"robot       {traj.robot} ({len(traj.joint_names)} joints), solver {traj.metadata['options']['solver']}"
+        + ("" if traj.metadata["options"]["stabilise"] else ", NOT stabilised (kinematic)"),
+        f"frames      {s['frames']} ({s['duration_s']:.2f} s, {s['lead_in_frames']} lead-in) in {s['compute_time_s']:.2f} s "
+        f"({s['realtime_factor']:.1f}x real time)",
+        f"soles       start height {s['sole_start_height_mm']:.3f} mm; drift {s['sole_drift_mm']:.3f} mm, {s['sole_drift_deg']:.4f} deg",
+        f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm, mean {s['zmp_margin_mean_mm']:.1f} mm"
+        f" ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'} the support polygon on every frame"
+        f"{'' if s['zmp_inside_all_frames'] else ': not on every frame'}); distance from centre mean "
+        f"{s['zmp_centre_distance_mean_mm']:.1f} mm, max {s['zmp_centre_distance_max_mm']:.1f} mm",
+        f"limits      {s['position_limit_violations']} position and {s['velocity_limit_violations']} velocity violations;"
+        f" limiter active on {len(s['limiter_frames'])} joints; QP relaxed on {s['qp_relaxed_frames']} frames",
+        f"fidelity    arm mean {fid['arm']['mean']:.1f} deg (p95 {fid['arm']['p95']:.1f}); overall mean "
+        f"{fid['overall']['mean']:.1f} deg (p95 {fid['overall']['p95']:.1f})",
+    ]
+    detail = [f"{k} {v['mean']:.1f}" for k, v in fid.items() if k not in ("arm", "overall") and v["frames"]]
+    if detail:
+        lines.append("            " + ", ".join(detail))
+    for w in s.get("warnings", []):
+        lines.append(f"warning     {w}")
+    return "\n".join(lines)
