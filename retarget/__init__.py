@@ -9,18 +9,36 @@ Library entry points::
     traj = retarget.load_trajectory("clip_talos.npz")
 
 The data flows one way: ``retarget`` (input, mapping, smoothing, limiting) -> ``stabiliser`` +
-``ik`` (balance, inverse kinematics) -> the trajectory file.
+``ik`` (balance, inverse kinematics) -> the trajectory file. The entry points are imported on first
+use, so ``ik`` and ``stabiliser`` can use :mod:`retarget.errors` without import cycles.
 """
 
+from importlib import import_module
+
 from retarget.errors import InputError, OptionError, ProfileError, RetargetError
-from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
-from retarget.pipeline import ConvertOptions, convert
-from retarget.readers import load_motion
-from retarget.trajectory import Trajectory, load_trajectory
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "CANONICAL_SEGMENTS", "ConvertOptions", "HumanMotion", "InputError", "OptionError", "ProfileError",
-    "RetargetError", "Trajectory", "convert", "load_motion", "load_trajectory",
-]
+_LAZY = {
+    "CANONICAL_SEGMENTS": "retarget.motion",
+    "HumanMotion": "retarget.motion",
+    "ConvertOptions": "retarget.pipeline",
+    "convert": "retarget.pipeline",
+    "load_motion": "retarget.readers",
+    "Trajectory": "retarget.trajectory",
+    "load_trajectory": "retarget.trajectory",
+}
+
+__all__ = ["InputError", "OptionError", "ProfileError", "RetargetError", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'retarget' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

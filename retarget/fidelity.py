@@ -2,7 +2,9 @@
 
 Landmarks (world frame, metres, arrays (N, 3)): left/right shoulder, elbow, wrist, hip, knee, ankle.
 Trunk frame per frame: z from the mid-hip point to the mid-shoulder point, y towards the left
-shoulder (made perpendicular to z), x = y cross z (forward).
+shoulder (made perpendicular to z), x = y cross z (forward). Where a robot's shoulder landmark moves
+with its first shoulder joint (TALOS: the shoulder-yaw joint swings the shoulder centre forward), the
+profile names torso-fixed ``{side}_trunk_shoulder`` points for the trunk frame instead.
 
 Descriptors, degrees:
 * ``{side}_elbow_flexion``: angle between upper arm (shoulder->elbow) and forearm (elbow->wrist).
@@ -51,9 +53,11 @@ def descriptors(points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     if not have("left_shoulder", "right_shoulder", "left_hip", "right_hip"):
         return out
     mid_hip = 0.5 * (p["left_hip"] + p["right_hip"])
-    mid_sh = 0.5 * (p["left_shoulder"] + p["right_shoulder"])
+    left_sh = p.get("left_trunk_shoulder", p["left_shoulder"])
+    right_sh = p.get("right_trunk_shoulder", p["right_shoulder"])
+    mid_sh = 0.5 * (left_sh + right_sh)
     z = unit(mid_sh - mid_hip)
-    lat = p["left_shoulder"] - p["right_shoulder"]
+    lat = left_sh - right_sh
     y = unit(lat - z * np.sum(lat * z, axis=-1, keepdims=True))
     x = np.cross(y, z)
     up = np.array([0.0, 0.0, 1.0])

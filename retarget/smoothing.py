@@ -8,9 +8,9 @@ state has 2J (or 3J) entries and the measurement is the J mapped angles.
 Noise defaults (documented, tuned on the real clips and on synthetic tests):
 * ``measurement_std`` = 0.02 rad (about 1.1 degrees): optical-mocap joint-angle noise after mapping;
   body trackers (Kinect) are noisier, pass 0.05 for them.
-* ``process_std`` = 30 rad/s^2 (cv: acceleration spectral density sqrt(q)) or 600 rad/s^3 (ca): lets
-  the filter follow brisk human arm motion (peak joint accelerations of a few tens of rad/s^2) with a
-  causal lag of about 2-3 frames at 30 fps.
+* ``process_std`` = 10 rad/s^2 (cv: white-acceleration spectral density sqrt(q)) or 200 rad/s^3
+  (ca): follows brisk human arm motion (a 2 Hz wave of 0.5 rad) while taking out tracker jitter;
+  the causal lag stays within 2 frames at 30 fps (tests/test_smoothing.py).
 
 Modes:
 * :func:`smooth_offline` -- forward filter + Rauch-Tung-Striebel smoother, for files (no lag).
@@ -30,7 +30,7 @@ from filterpy.kalman import KalmanFilter
 from retarget.errors import OptionError
 
 DEFAULT_MEASUREMENT_STD = 0.02
-DEFAULT_PROCESS_STD = {"cv": 30.0, "ca": 600.0}
+DEFAULT_PROCESS_STD = {"cv": 10.0, "ca": 200.0}
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,8 @@ chains:
 
 # Robot joints whose origins stand for the human's anatomical joints (fidelity descriptors).
 landmarks:
+  left_trunk_shoulder: arm_left_1_joint     # torso-fixed: arm_1 (yaw) swings arm_2's origin
+  right_trunk_shoulder: arm_right_1_joint
   left_shoulder: arm_left_2_joint
   left_elbow: arm_left_4_joint
   left_wrist: arm_left_6_joint

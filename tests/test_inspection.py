@@ -1,0 +1,24 @@
+"""retarget.inspection and retarget.report: what `inspect` and `convert` print."""
+
+import retarget
+from retarget.inspection import describe, format_description
+from retarget.report import format_summary
+from tests.conftest import REPO
+
+SAMPLE = REPO / "data" / "samples" / "reach.bvh"
+
+
+def test_describe_sample():
+    d = describe(retarget.load_motion(SAMPLE))
+    assert d["format"] == "bvh" and abs(d["fps"] - 30.0) < 1e-6 and d["frames"] == 180
+    assert d["convention"] == "lafan1" and d["unit"] == "cm" and d["up_axis"] == "y"
+    assert d["feet"]["planted"] and 1.5 < d["height_m"] < 1.9
+    text = format_description(d)
+    assert "planted" in text and "lafan1" in text
+
+
+def test_summary_text():
+    traj = retarget.convert(retarget.load_motion(SAMPLE), "g1")
+    text = format_summary(traj.metadata["summary"], traj)
+    for word in ("frames", "soles", "ZMP", "limits", "fidelity"):
+        assert word in text

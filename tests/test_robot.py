@@ -1,0 +1,110 @@
+"""ik.robot and ik.models: model loading, profiles, soles, validation."""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from ik.models import bundled_profile, bundled_robots, example_robot_data_dir
+from ik.robot import load_robot, sole_from_contact_spheres
+from retarget.errors import ProfileError
+
+
+def test_example_robot_data_is_found():
+    robots = example_robot_data_dir()
+    assert (robots / "talos_data" / "robots" / "talos_reduced.urdf").is_file()
+    assert (robots / "g1_description" / "urdf" / "g1_29dof_rev_1_0.urdf").is_file()
+
+
+def test_bundled_robots():
+    assert {"talos", "g1"} <= set(bundled_robots())
+
+
+@pytest.mark.parametrize("name, joints", [("talos", 32), ("g1", 29)])
+def test_robot_loads_with_floating_base(name, joints):
+    robot = load_robot(name)
+    assert robot.n_joints == joints
+    assert robot.model.joints[1].shortname() == "JointModelFreeFlyer"
+    assert np.all(robot.lower < robot.upper)
+    assert np.all(robot.velocity_limit > 0)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_standing_soles_flat_on_ground_centred(name):
+    robot = load_robot(name)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_standing)
+    mids = []
+    for fid in robot.sole_frame_ids.values():
+        placement = data.oMf[fid]
+        assert abs(placement.translation[2]) < 1e-9
+        assert np.allclose(placement.rotation, np.eye(3), atol=1e-9)
+        mids.append(placement.translation)
+    assert np.allclose(np.mean(mids, axis=0)[:2], 0.0, atol=1e-9)
+    joints = robot.joint_positions(robot.q_standing)
+    assert np.all(joints >= robot.lower) and np.all(joints <= robot.upper)
+
+
+def test_talos_sole_rectangle():
+    sole = load_robot("talos").profile.soles["left"]
+    assert sole.frame == "left_sole_link"
+    assert sole.x == (-0.11, 0.10) and sole.y == (-0.069, 0.069)
+
+
+def test_g1_sole_derived_from_collision_geometry():
+    robot = load_robot("g1")
+    for side in ("left", "right"):
+        z, x, y = sole_from_contact_spheres(robot.profile.urdf, f"{side}_ankle_roll_link")
+        sole = robot.profile.soles[side]
+        assert sole.offset[2] == pytest.approx(z)
+        assert sole.x == pytest.approx(x) and sole.y == pytest.approx(y)
+
+
+def test_straight_limbs_at_neutral():
+    """Elbows at the anatomical neutral make shoulder, elbow and wrist collinear."""
+    for name in ("talos", "g1"):
+        robot = load_robot(name)
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data, robot.q_neutral)
+        lm = robot.profile.landmarks
+        p = [data.oMi[robot.model.getJointId(lm[f"left_{k}"])].translation for k in ("shoulder", "elbow", "wrist")]
+        u, v = p[1] - p[0], p[2] - p[1]
+        assert u @ v / np.linalg.norm(u) / np.linalg.norm(v) > 0.999  # G1: a 2 mm lateral offset remains
+
+
+def test_any_urdf_with_a_profile(tmp_path):
+    robot = load_robot("talos")
+    again = load_robot(urdf=robot.profile.urdf, profile=bundled_profile("talos"))
+    assert again.joint_names == robot.joint_names
+
+
+def test_profile_with_unknown_names_is_rejected_with_the_list(tmp_path):
+    raw = yaml.safe_load(bundled_profile("talos").read_text())
+    raw["soles"]["left"]["frame"] = "no_such_sole"
+    raw["chains"]["left_elbow"]["joints"] = ["no_such_elbow"]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ProfileError) as err:
+        load_robot(profile=path, urdf=load_robot("talos").profile.urdf)
+    message = str(err.value)
+    assert "no_such_sole" in message and "no_such_elbow" in message
+    assert "\n" not in message
+
+
+def test_unknown_robot_name():
+    with pytest.raises(ProfileError, match="unknown robot"):
+        load_robot("asimo")
+
+
+def test_unreadable_profile(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: [unclosed")
+    with pytest.raises(ProfileError, match="broken.yaml"):
+        load_robot(profile=path)
+
+
+def test_missing_urdf(tmp_path):
+    with pytest.raises(ProfileError, match="URDF not found"):
+        load_robot(profile=bundled_profile("g1"), urdf=Path(tmp_path) / "none.urdf")

@@ -1,0 +1,78 @@
+"""retarget.smoothing: Kalman filter (filterpy), offline RTS and causal."""
+
+import numpy as np
+import pytest
+
+from retarget.errors import OptionError
+from retarget.smoothing import CausalJointFilter, smooth_causal, smooth_offline
+
+FPS = 30.0
+
+
+def signal(seconds=6.0, seed=0, noise=0.02):
+    t = np.arange(0.0, seconds, 1.0 / FPS)
+    truth = np.stack([0.8 * np.sin(2 * np.pi * 0.5 * t), 0.5 * np.sin(2 * np.pi * 1.0 * t + 1.0),
+                      0.6 * np.clip(t - 2.0, 0.0, 1.5)], axis=1)
+    rng = np.random.default_rng(seed)
+    return t, truth, truth + rng.normal(0.0, noise, truth.shape)
+
+
+def rms(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+def test_offline_lower_error_than_raw(model):
+    _, truth, meas = signal()
+    out = smooth_offline(meas, FPS, model=model)
+    assert rms(out.positions, truth) < 0.8 * rms(meas, truth)
+    assert out.positions.shape == meas.shape == out.velocities.shape
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+def test_causal_lower_error_and_bounded_lag(model):
+    _, truth, meas = signal()
+    out = smooth_causal(meas, FPS, model=model)
+    assert rms(out.positions, truth) < rms(meas, truth)
+    for j in range(2):
+        lags = range(0, 8)
+        err = [np.mean((out.positions[lag:, j] - truth[: len(truth) - lag, j]) ** 2) for lag in lags]
+        assert int(np.argmin(err)) <= 2  # frames of lag at 30 fps
+
+
+def test_velocity_estimate():
+    t, truth, meas = signal(noise=0.005)
+    out = smooth_offline(meas, FPS)
+    true_vel = np.gradient(truth[:, 0], 1.0 / FPS)
+    assert rms(out.velocities[5:-5, 0], true_vel[5:-5]) < 0.15
+
+
+def test_invalid_frames_are_predicted_not_measured():
+    _, truth, meas = signal(noise=0.005)
+    valid = np.ones_like(meas, dtype=bool)
+    corrupted = meas.copy()
+    corrupted[60:70, 0] = 50.0  # a dropout filled with garbage
+    valid[60:70, 0] = False
+    out = smooth_offline(corrupted, FPS, valid=valid)
+    assert np.abs(out.positions[60:70, 0] - truth[60:70, 0]).max() < 0.1
+    causal = smooth_causal(corrupted, FPS, valid=valid)
+    assert np.abs(causal.positions[60:70, 0] - truth[60:70, 0]).max() < 0.3
+
+
+def test_streaming_filter_matches_batch_causal():
+    _, _, meas = signal()
+    batch = smooth_causal(meas, FPS)
+    filt = CausalJointFilter(meas[0], FPS)
+    for k in range(len(meas)):
+        pos, vel = filt.step(meas[k])
+        assert np.allclose(pos, batch.positions[k]) and np.allclose(vel, batch.velocities[k])
+
+
+def test_bad_options():
+    _, _, meas = signal()
+    with pytest.raises(OptionError):
+        smooth_offline(meas, FPS, model="banana")
+    with pytest.raises(OptionError):
+        smooth_offline(meas, -1.0)
+    with pytest.raises(OptionError):
+        smooth_offline(meas, FPS, measurement_std=0.0)
