@@ -53,8 +53,35 @@ def damped_pinv(a: np.ndarray, damping: float = 1e-6, manipulability_threshold: 
     return (vt.T * (s / (s**2 + lam2))) @ u.T
 
 
+def damped_solve(a: np.ndarray, rhs: np.ndarray, weights_inv: np.ndarray | None = None, damping: float = 1e-6,
+                 manipulability_threshold: float = 1e-3) -> np.ndarray:
+    """``W^-1 A^T (A W^-1 A^T + lambda^2 I)^-1 rhs``: the (weighted) damped pseudo-inverse applied to rhs.
+
+    One Cholesky factorisation of the small (m, m) system; no SVD and no explicit pseudo-inverse.
+    The damping grows as the smallest singular value of A W^-1/2 falls below the threshold, as in
+    :func:`damped_pinv`.
+
+    Args:
+        a: (m, n). rhs: (m,). weights_inv: (n,) inverse weights (default ones).
+    """
+    aw = a if weights_inv is None else a * weights_inv
+    gram = aw @ a.T
+    lam2 = damping**2
+    smin2 = float(np.linalg.eigvalsh(gram)[0])
+    if smin2 < manipulability_threshold**2:
+        lam2 += (1.0 - max(smin2, 0.0) / manipulability_threshold**2) * (0.01**2)
+    gram[np.diag_indices_from(gram)] += lam2
+    factor = np.linalg.cholesky(gram)
+    y = np.linalg.solve(factor.T, np.linalg.solve(factor, rhs))
+    return aw.T @ y
+
+
 class PseudoInverseSolver:
-    """The paper's pseudo-inverse two-task solution (eq. 13)."""
+    """The paper's pseudo-inverse two-task solution (eq. 13).
+
+    ``v = A# b + (I - A# A) v_sec`` is evaluated as ``v_sec + A# (b - A v_sec)``: the same vector,
+    without forming the null-space projector.
+    """
 
     name = "pinv"
 
@@ -64,10 +91,7 @@ class PseudoInverseSolver:
     def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
               h: np.ndarray | None = None) -> SolverResult:
-        a_pinv = damped_pinv(a, self.damping)
-        v = a_pinv @ b
-        null = np.eye(a.shape[1]) - a_pinv @ a
-        v = v + null @ v_sec
+        v = v_sec + damped_solve(a, b - a @ v_sec, damping=self.damping)
         return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
 
 
@@ -92,6 +116,13 @@ class QPSolver:
         big = 1e6
         lo = np.where(np.isfinite(lower), lower, -big)
         hi = np.where(np.isfinite(upper), upper, big)
+        # fast path: the equality-constrained optimum (one small factorisation) is the QP's
+        # solution whenever it already satisfies the bounds and the inequalities
+        v = self._equality_optimum(w + self.regularisation, v_sec * w / (w + self.regularisation), a, b)
+        if (v is not None and np.all(v >= lo) and np.all(v <= hi)
+                and (g is None or np.all(g @ v <= h))):
+            self._warm = v
+            return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
         # (rows of A made soft, keep g v <= h): all hard; CoM soft; CoM soft without the ZMP
         # constraint; everything soft (the soles too) as the last resort.
         m = a.shape[0]
@@ -109,6 +140,18 @@ class QPSolver:
             return SolverResult(np.clip(v, lo, hi), soft > 0 or (g is not None and not with_g), residual)
         self._warm = None
         return SolverResult(np.clip(v_sec, lo, hi), True, float(np.linalg.norm(a @ v_sec - b)))
+
+    @staticmethod
+    def _equality_optimum(diag: np.ndarray, target: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """argmin 1/2 sum diag (v - target)^2 subject to A v = b (KKT with a diagonal Hessian)."""
+        inv = 1.0 / diag
+        gram = (a * inv) @ a.T
+        try:
+            factor = np.linalg.cholesky(gram)
+        except np.linalg.LinAlgError:
+            return None
+        lam = np.linalg.solve(factor.T, np.linalg.solve(factor, b - a @ target))
+        return target + inv * (a.T @ lam)
 
     def _qp(self, hess, grad, a, b, lo, hi, g, h, soft: int):
         from proxsuite import proxqp

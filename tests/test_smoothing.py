@@ -76,3 +76,29 @@ def test_bad_options():
         smooth_offline(meas, -1.0)
     with pytest.raises(OptionError):
         smooth_offline(meas, FPS, measurement_std=0.0)
+
+
+def test_batched_offline_filter_equals_filterpy():
+    """The batched block filter is filterpy's KalmanFilter + rts_smoother on the stacked state."""
+    from retarget.smoothing import _make_filter
+
+    _, _, meas = signal(seconds=2.0)
+    valid = np.ones_like(meas, dtype=bool)
+    valid[10:14, 1] = False
+    for model in ("cv", "ca"):
+        kf, m = _make_filter(meas[0], 1.0 / FPS, model, 0.02, None)
+        xs, ps = [], []
+        for k in range(len(meas)):
+            if k:
+                kf.predict()
+            if valid[k].all():
+                kf.update(meas[k])
+            else:
+                kf.update(meas[k][valid[k]], R=np.eye(int(valid[k].sum())) * 0.02**2, H=kf.H[valid[k]])
+            xs.append(kf.x.copy())
+            ps.append(kf.P.copy())
+        ref, _, _, _ = kf.rts_smoother(np.array(xs), np.array(ps))
+        ours = smooth_offline(meas, FPS, valid=valid, model=model)
+        ref = ref.reshape(len(meas), 3, m)
+        assert np.allclose(ours.positions, ref[..., 0], atol=1e-9)
+        assert np.allclose(ours.velocities, ref[..., 1], atol=1e-9)
