@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from ik.robot import Robot
 from ik.solvers import make_solver
-from ik.tasks import BaseOrientationTask, ComTask, Configuration, FrameTask, PostureTask
+from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.support import polygon_centre, signed_distance, support_polygon
 from stabiliser.zmp import finite_difference_motion, multibody_zmp, zmp_constraint

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from ik.models import bundled_profile, example_robot_data_dir, package_dirs
+from ik.models import bundled_profile, example_robot_data_dir
 from retarget.errors import ProfileError
 
 
@@ -226,7 +226,7 @@ class Robot:
                 iq = m.joints[jid].idx_q
                 ids = [m.getJointId(n) for n in names]
 
-                def bend(angle: float) -> float:
+                def bend(angle: float, iq: int = iq, ids: list[int] = ids) -> float:
                     qq = q.copy()
                     qq[iq] = angle
                     pin.forwardKinematics(m, data, qq)

@@ -165,13 +165,13 @@ class QPSolver:
             if a.shape[0] == 0:
                 a, b = None, None
         c = np.eye(n)
-        l, u = lo, hi
+        c_lo, c_hi = lo, hi
         if g is not None:
             c = np.vstack([c, g])
-            l = np.concatenate([lo, np.full(len(h), -1e12)])
-            u = np.concatenate([hi, h])
+            c_lo = np.concatenate([lo, np.full(len(h), -1e12)])
+            c_hi = np.concatenate([hi, h])
         guess = proxqp.InitialGuess.WARM_START if self._warm is not None else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
-        res = proxqp.dense.solve(hess, grad, a, b, c, l, u, x=self._warm, eps_abs=1e-9, max_iter=4000,
+        res = proxqp.dense.solve(hess, grad, a, b, c, c_lo, c_hi, x=self._warm, eps_abs=1e-9, max_iter=4000,
                                  initial_guess=guess)
         if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None

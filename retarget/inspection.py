@@ -17,7 +17,7 @@ def describe(motion: HumanMotion) -> dict[str, Any]:
     feet = foot_motion(motion)
     invalid = ~motion.valid
     frames_missing = np.flatnonzero(invalid.any(axis=1))
-    per_segment = {s: int(c) for s, c in zip(motion.segments, invalid.sum(axis=0)) if c}
+    per_segment = {s: int(c) for s, c in zip(motion.segments, invalid.sum(axis=0), strict=True) if c}
     tpose = find_tpose_frame(motion)
     return {
         "file": motion.source,

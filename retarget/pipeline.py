@@ -332,7 +332,7 @@ def summarise(robot: Robot, traj: Trajectory, limited_frames: np.ndarray, fid: d
         "zmp_centre_distance_mean_mm": 1e3 * float(dist_centre.mean()),
         "zmp_centre_distance_max_mm": 1e3 * float(dist_centre.max()),
         "position_limit_violations": pos_viol, "velocity_limit_violations": vel_viol,
-        "limiter_frames": {n: int(c) for n, c in zip(robot.joint_names, limited_frames) if c},
+        "limiter_frames": {n: int(c) for n, c in zip(robot.joint_names, limited_frames, strict=True) if c},
         "qp_relaxed_frames": relaxed,
         "fidelity": fid,
     }

@@ -10,7 +10,7 @@ SAMPLE = REPO / "data" / "samples" / "reach.bvh"
 
 def test_describe_sample():
     d = describe(retarget.load_motion(SAMPLE))
-    assert d["format"] == "bvh" and abs(d["fps"] - 30.0) < 1e-6 and d["frames"] == 180
+    assert d["format"] == "bvh" and d["fps"] == 30.0 and d["frames"] == 180
     assert d["convention"] == "lafan1" and d["unit"] == "cm" and d["up_axis"] == "y"
     assert d["feet"]["planted"] and 1.5 < d["height_m"] < 1.9
     text = format_description(d)

@@ -8,7 +8,7 @@ from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.zmp import GRAVITY
 
 
-def simulate(controller, x0, disturbance=np.zeros(2), steps=600):
+def simulate(controller, x0, disturbance=(0.0, 0.0), steps=600):
     """Ideal plant: the CoM follows the reference velocity; measured ZMP = LIPM ZMP + disturbance."""
     dt = controller.dt
     com = np.array([x0[0], x0[1], controller.com_height])
@@ -17,7 +17,7 @@ def simulate(controller, x0, disturbance=np.zeros(2), steps=600):
     history = []
     for _ in range(steps):
         v_ref, acc = controller.step(com, vel, zmp)
-        zmp = com[:2] - acc * controller.com_height / GRAVITY + disturbance
+        zmp = com[:2] - acc * controller.com_height / GRAVITY + np.asarray(disturbance)
         vel = np.array([v_ref[0], v_ref[1], 0.0])
         com = com + vel * dt
         history.append((com.copy(), zmp.copy()))
