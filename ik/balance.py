@@ -95,6 +95,130 @@ def sole_polygon(robot: Robot, q: np.ndarray) -> np.ndarray:
     return support_polygon(corners)
 
 
+class BalanceTracker:
+    """The balanced two-task IK one frame at a time; :func:`track` runs it over a clip.
+
+    Args:
+        robot: the robot.
+        fps: frame rate, Hz.
+        q_start: (nq,) initial configuration, both soles flat on the ground.
+        options: gains and solver.
+        base_orientation: (3, 3) initial base orientation reference (default: the start's).
+
+    After construction, :attr:`q` is the current configuration; :meth:`step` moves it one frame.
+    """
+
+    def __init__(self, robot: Robot, fps: float, q_start: np.ndarray, options: BalanceOptions | None = None,
+                 base_orientation: np.ndarray | None = None):
+        self.robot = robot
+        self.opts = opts = options or BalanceOptions()
+        self.fps = fps
+        self.dt = 1.0 / fps
+        model = self.model = robot.model
+        self.config = Configuration(model, q_start)
+        self.polygon = sole_polygon(robot, q_start)
+        self.centre = polygon_centre(self.polygon)
+        self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
+                      for fid in robot.sole_frame_ids.values()]
+        self.com_height = float(self.config.com[2])
+        self.controller = LipmController(centre=self.centre, com_height=self.com_height, dt=self.dt, gains=opts.lipm)
+        self.solver = make_solver(opts.solver)
+        self._dyn = model.createData()
+        q0 = self.config.q
+        self.posture = PostureTask(robot.idx_q, robot.idx_v, q0[robot.idx_q], np.zeros(robot.n_joints),
+                                   gain=opts.posture_gain)
+        start_rot = self.config.data.oMi[1].rotation.copy()
+        self.base_task = BaseOrientationTask(start_rot if base_orientation is None else base_orientation,
+                                             gain=opts.base_gain)
+        self.vmax = opts.velocity_margin * robot.velocity_limit
+        self.weights = np.zeros(model.nv)
+        self.weights[robot.idx_v] = 1.0
+        self.weights[3:6] = opts.base_weight
+        self.weights[0:3] = 1e-3
+        self.history = [q0.copy()]          # the last three configurations
+        self.com_history = [self.config.com.copy()]
+        self.relaxed_frames = 0
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.config.q
+
+    @property
+    def com(self) -> np.ndarray:
+        return self.config.com
+
+    def step(self, joint_target: np.ndarray, joint_velocity: np.ndarray,
+             base_orientation: np.ndarray | None = None) -> np.ndarray:
+        """One frame: imitate ``joint_target`` (J,) (posture at the current frame) with feedforward
+        ``joint_velocity`` (J,) (towards the next frame), base orientation reference (3, 3) or None.
+
+        Returns:
+            (nq,) the next configuration.
+        """
+        opts, model, robot, config, fps, dt = self.opts, self.model, self.robot, self.config, self.fps, self.dt
+        hist = self.history
+        com = config.com
+        com_vel = (com - self.com_history[-2]) * fps if len(self.com_history) > 1 else np.zeros(3)
+        zmp_measured = None
+        if len(hist) == 3:
+            v_fd, a_fd = finite_difference_motion(model, np.array(hist), fps)
+            zmp_measured = multibody_zmp(model, self._dyn, hist[1], v_fd[1], a_fd[1])
+        v_com_xy, _ = self.controller.step(com, com_vel, zmp_measured)
+        v_com = np.array([v_com_xy[0], v_com_xy[1], opts.com_height_gain * (self.com_height - com[2])])
+        a = np.vstack([config.com_jacobian] + [t.jacobian(config) for t in self.soles])
+        b = np.concatenate([v_com] + [t.desired(config) for t in self.soles])
+
+        self.posture.target = joint_target
+        self.posture.feedforward = joint_velocity
+        if base_orientation is not None:
+            self.base_task.target = base_orientation
+        v_sec = np.zeros(model.nv)
+        v_sec[robot.idx_v] = self.posture.desired(config)
+        v_sec[3:6] = self.base_task.desired(config)
+
+        qj = config.q[robot.idx_q]
+        lower = np.full(model.nv, -np.inf)
+        upper = np.full(model.nv, np.inf)
+        margin = 1e-3
+        lower[robot.idx_v] = np.maximum(-self.vmax, (robot.lower + margin - qj) * fps)
+        upper[robot.idx_v] = np.minimum(self.vmax, (robot.upper - margin - qj) * fps)
+        bad = lower > upper
+        lower[bad] = upper[bad] = 0.0
+
+        v_prev = pin.difference(model, hist[-2], hist[-1]) * fps if len(hist) > 1 else np.zeros(model.nv)
+        use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
+        q_now = config.q.copy()
+        guess, offset = None, np.zeros(model.nv)
+        for _ in range(opts.zmp_iterations if use_zmp else 1):
+            if use_zmp:
+                g, h = zmp_constraint(model, self._dyn, q_now, v_prev, dt, self.polygon, opts.zmp_margin, guess)
+                result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3, g=g,
+                                           h=h - g @ offset)
+            else:
+                result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3)
+            q = pin.integrate(model, q_now, result.velocity * dt)
+            if opts.sole_projection:
+                config.update(q)
+                q = _project_soles(model, config, self.soles, robot)
+            if not use_zmp:
+                break
+            # the velocity actually realised (projection included) decides this frame's ZMP
+            v_eff = pin.difference(model, q_now, q) * fps
+            zmp_k = multibody_zmp(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
+            if result.relaxed or signed_distance(zmp_k[None], self.polygon)[0] >= opts.zmp_margin - 1e-3:
+                break
+            offset = v_eff - result.velocity
+            guess = v_eff
+        self.relaxed_frames += int(result.relaxed)
+        config.update(q)
+        hist.append(q.copy())
+        self.com_history.append(config.com.copy())
+        if len(hist) > 3:
+            del hist[0]
+            del self.com_history[0]
+        return q
+
+
 def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray, fps: float,
           base_orientations: np.ndarray | None = None, options: BalanceOptions | None = None,
           q_start: np.ndarray | None = None, progress: Callable[[int], None] | None = None) -> BalancedMotion:
@@ -103,111 +227,33 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
     Args:
         robot: the robot.
         joint_targets: (N, J) limited joint angles to imitate, rad.
-        joint_velocities: (N, J) their velocities, rad/s.
+        joint_velocities: (N, J) their velocities, rad/s (``joint_velocities[k]`` leads from frame
+            k-1 to k).
         fps: frame rate, Hz.
         base_orientations: (N, 3, 3) base orientation references (world), or None (keep initial).
         options: gains and solver.
-        q_start: (nq,) initial configuration (default: standing).
+        q_start: (nq,) initial configuration (default: standing, with the first targets).
         progress: called with the number of frames done.
     """
-    opts = options or BalanceOptions()
-    model = robot.model
     n = joint_targets.shape[0]
-    dt = 1.0 / fps
-    q = (robot.q_standing if q_start is None else q_start).copy()
-    q[robot.idx_q] = joint_targets[0] if q_start is None else q[robot.idx_q]
-    config = Configuration(model, q)
-    polygon = sole_polygon(robot, q)
-    centre = polygon_centre(polygon)
-    soles = [FrameTask(fid, config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
-             for fid in robot.sole_frame_ids.values()]
-    com_height = float(config.com[2])
-    controller = LipmController(centre=centre, com_height=com_height, dt=dt, gains=opts.lipm)
-    solver = make_solver(opts.solver)
-    rzmp_data = model.createData()
-
-    posture = PostureTask(robot.idx_q, robot.idx_v, joint_targets[0], joint_velocities[0], gain=opts.posture_gain)
-    base_task = BaseOrientationTask(
-        base_orientations[0] if base_orientations is not None else config.data.oMi[1].rotation.copy(),
-        gain=opts.base_gain)
-    fixed_base = base_task.target.copy()
-    vmax = opts.velocity_margin * robot.velocity_limit
-    margin = 1e-3
-    weights = np.zeros(model.nv)
-    weights[robot.idx_v] = 1.0
-    weights[3:6] = opts.base_weight
-    weights[0:3] = 1e-3
-
-    qs = np.empty((n, model.nq))
+    q = robot.q_standing.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
+    if q_start is None:
+        q[robot.idx_q] = joint_targets[0]
+    tracker = BalanceTracker(robot, fps, q, options,
+                             base_orientations[0] if base_orientations is not None else None)
+    qs = np.empty((n, robot.model.nq))
     coms = np.empty((n, 3))
     zmp_ref = np.empty((n, 2))
-    qs[0] = q
-    coms[0] = config.com
-    zmp_ref[0] = centre
-    relaxed = 0
-    zmp_measured = None
+    qs[0], coms[0], zmp_ref[0] = tracker.q, tracker.com, tracker.centre
     for k in range(n - 1):
-        com = config.com
-        com_vel = (coms[k] - coms[k - 1]) * fps if k > 0 else np.zeros(3)
-        if k >= 2:
-            window = qs[k - 2:k + 1]
-            v_fd, a_fd = finite_difference_motion(model, window, fps)
-            zmp_measured = multibody_zmp(model, rzmp_data, window[1], v_fd[1], a_fd[1])
-        v_com_xy, _ = controller.step(com, com_vel, zmp_measured)
-        zmp_ref[k + 1] = controller.zmp_ref
-        v_com = np.array([v_com_xy[0], v_com_xy[1], opts.com_height_gain * (com_height - com[2])])
-
-        rows = [config.com_jacobian] + [t.jacobian(config) for t in soles]
-        rhs = [v_com] + [t.desired(config) for t in soles]
-        a = np.vstack(rows)
-        b = np.concatenate(rhs)
-
-        posture.target = joint_targets[k]
-        posture.feedforward = joint_velocities[k + 1]
-        base_task.target = base_orientations[k + 1] if base_orientations is not None else fixed_base
-        v_sec = np.zeros(model.nv)
-        v_sec[robot.idx_v] = posture.desired(config)
-        v_sec[3:6] = base_task.desired(config)
-
-        qj = config.q[robot.idx_q]
-        lower = np.full(model.nv, -np.inf)
-        upper = np.full(model.nv, np.inf)
-        lower[robot.idx_v] = np.maximum(-vmax, (robot.lower + margin - qj) * fps)
-        upper[robot.idx_v] = np.minimum(vmax, (robot.upper - margin - qj) * fps)
-        bad = lower > upper
-        lower[bad] = upper[bad] = 0.0
-
-        v_prev = pin.difference(model, qs[k - 1], qs[k]) * fps if k > 0 else np.zeros(model.nv)
-        use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
-        q_now = config.q.copy()
-        guess, offset = None, np.zeros(model.nv)
-        for _ in range(opts.zmp_iterations if use_zmp else 1):
-            if use_zmp:
-                g, h = zmp_constraint(model, rzmp_data, q_now, v_prev, dt, polygon, opts.zmp_margin, guess)
-                result = solver.solve(a, b, v_sec, lower, upper, weights=weights, com_rows=3, g=g, h=h - g @ offset)
-            else:
-                result = solver.solve(a, b, v_sec, lower, upper, weights=weights, com_rows=3)
-            q = pin.integrate(model, q_now, result.velocity * dt)
-            if opts.sole_projection:
-                config.update(q)
-                q = _project_soles(model, config, soles, robot)
-            if not use_zmp:
-                break
-            # the velocity actually realised (projection included) decides frame k's ZMP
-            v_eff = pin.difference(model, q_now, q) * fps
-            zmp_k = multibody_zmp(model, rzmp_data, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            if result.relaxed or signed_distance(zmp_k[None], polygon)[0] >= opts.zmp_margin - 1e-3:
-                break
-            offset = v_eff - result.velocity
-            guess = v_eff
-        relaxed += int(result.relaxed)
-        config.update(q)
-        qs[k + 1] = q
-        coms[k + 1] = config.com
+        rot = base_orientations[k + 1] if base_orientations is not None else None
+        qs[k + 1] = tracker.step(joint_targets[k], joint_velocities[k + 1], rot)
+        coms[k + 1] = tracker.com
+        zmp_ref[k + 1] = tracker.controller.zmp_ref
         if progress is not None:
             progress(k + 2)
-    v_all, _ = finite_difference_motion(model, qs, fps)
-    return BalancedMotion(qs, v_all, coms, zmp_ref, polygon, centre, relaxed)
+    v_all, _ = finite_difference_motion(robot.model, qs, fps)
+    return BalancedMotion(qs, v_all, coms, zmp_ref, tracker.polygon, tracker.centre, tracker.relaxed_frames)
 
 
 def _project_soles(model: pin.Model, config: Configuration, soles: list[FrameTask], robot: Robot) -> np.ndarray:

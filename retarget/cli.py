@@ -76,11 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("convert", help="convert a capture file into a robot trajectory",
                        description="Retarget, smooth, limit and balance a capture file for a robot; "
                        "writes the trajectory (NPZ or CSV) and prints a summary.")
-    p.add_argument("input", help="capture file")
+    p.add_argument("input", help="capture file, or a folder or glob pattern of them (batch: -o is a folder)")
     p.add_argument("--robot", default="talos", help="bundled robot: talos (default) or g1")
     p.add_argument("--urdf", help="any other robot: its URDF (with --profile)")
     p.add_argument("--profile", help="robot profile YAML (see data/robots/*.yaml)")
-    p.add_argument("-o", "--output", help="output file (default: <input stem>_<robot>.npz here)")
+    p.add_argument("-o", "--output", help="output file (default: <input stem>_<robot>.npz here); batch: output folder")
+    p.add_argument("--jobs", type=int, default=1, help="batch: parallel processes (default 1)")
     p.add_argument("--format", choices=("npz", "csv"), help="output format (default: from the suffix, else npz)")
     p.add_argument("--solver", choices=("qp", "pinv"), default="qp", help="IK solver (default qp)")
     p.add_argument("--no-stabilise", dest="stabilise", action="store_false",
@@ -96,6 +97,41 @@ def build_parser() -> argparse.ArgumentParser:
     _add_input_options(p)
 
     sub.add_parser("robots", help="list the bundled robots", description="List the bundled robot profiles.")
+
+    import exporters.cli
+
+    p = sub.add_parser("export", help=exporters.cli.HELP, description=exporters.cli.DESCRIPTION)
+    exporters.cli.add_arguments(p)
+
+    p = sub.add_parser("bench", help="time every stage against the kinematic floor",
+                       description="Benchmark the conversion stage by stage on one clip, in one run: frames per "
+                       "second per stage and whole, the kinematic floor (FK + Jacobians) and the ratio to it, "
+                       "scaling with clip length, peak memory.")
+    p.add_argument("--robot", default="talos", help="talos (default) or g1")
+    p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
+    p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
+    p.add_argument("--no-scaling", dest="scaling", action="store_false", help="skip the 10x-length run")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    p = sub.add_parser("stream", help="retarget a live body-tracker stream (UDP JSON)",
+                       description="Receive tracker frames (one JSON datagram each, see stream/protocol.py) and "
+                       "send balanced robot commands, one per frame: causal filter, limiter, stabiliser and IK.")
+    p.add_argument("--listen", required=True, help="udp://HOST:PORT to receive tracker frames on")
+    p.add_argument("--send", required=True, help="udp://HOST:PORT to send commands to")
+    p.add_argument("--robot", default="talos", help="talos (default) or g1")
+    p.add_argument("--fps", type=_positive_float, default=30.0, help="tracker frame rate (30)")
+    p.add_argument("--solver", choices=("qp", "pinv"), default="qp")
+    p.add_argument("--lead-in", type=_non_negative_float, default=1.0, help="seconds of blend from standing")
+    p.add_argument("--max-frames", type=int, default=None, help="stop after this many commands")
+    p.add_argument("--idle-timeout", type=_positive_float, default=5.0, help="stop after this long without data (s)")
+    p.add_argument("--json", action="store_true", help="print the final report as JSON")
+
+    p = sub.add_parser("replay", help="send a capture file as a live tracker would",
+                       description="Stream any readable capture file as tracker frames (UDP JSON).")
+    p.add_argument("file", help="capture file")
+    p.add_argument("--to", required=True, help="udp://HOST:PORT")
+    p.add_argument("--rate", type=_non_negative_float, default=1.0, help="playback speed (1 = real time, 0 = flat out)")
+    _add_input_options(p)
     return parser
 
 
@@ -116,6 +152,27 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch_inputs(spec: str) -> list[Path] | None:
+    """The capture files a folder or glob names; None for a single file."""
+    import glob
+
+    path = Path(spec)
+    if path.is_dir():
+        files = sorted(p for p in path.rglob("*") if p.suffix.lower() in CAPTURE_SUFFIXES)
+        return files
+    if any(ch in spec for ch in "*?["):
+        return sorted(Path(p) for p in glob.glob(spec, recursive=True) if Path(p).is_file())
+    return None
+
+
+CAPTURE_SUFFIXES = (".bvh", ".mvnx", ".csv", ".npz")
+
+
+def _convert_options(args: argparse.Namespace) -> dict[str, Any]:
+    return dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
+                smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor)
+
+
 def cmd_convert(args: argparse.Namespace) -> int:
     from retarget.pipeline import convert
     from retarget.readers import load_motion
@@ -125,11 +182,15 @@ def cmd_convert(args: argparse.Namespace) -> int:
         raise RetargetError("--urdf needs --profile (a robot profile YAML naming soles, chains and landmarks)")
     if args.velocity_factor > 1:
         raise RetargetError(f"--velocity-factor must be in (0, 1], got {args.velocity_factor}")
+    if args.jobs < 1:
+        raise RetargetError(f"--jobs must be >= 1, got {args.jobs}")
+    batch = _batch_inputs(args.input)
+    if batch is not None:
+        return _convert_batch(args, batch)
     motion = load_motion(args.input, **_overrides(args))
     robot_name = Path(args.profile).stem if args.profile else args.robot
     out = Path(args.output) if args.output else Path(f"{Path(args.input).stem}_{robot_name}.{args.format or 'npz'}")
-    options = dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
-                   smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor)
+    options = _convert_options(args)
     if args.quiet:
         traj = convert(motion, args.robot, urdf=args.urdf, profile=args.profile, **options)
     else:
@@ -152,6 +213,65 @@ def cmd_convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _convert_one(job: tuple) -> dict[str, Any]:
+    """Batch worker: convert one clip; failures come back as a row with the reason."""
+    path, out, robot, urdf, profile, fmt, overrides, options = job
+    from retarget.pipeline import convert
+    from retarget.readers import load_motion
+
+    try:
+        traj = convert(load_motion(path, **overrides), robot, urdf=urdf, profile=profile, **options)
+        traj.save(out, format=fmt)
+    except RetargetError as exc:
+        return {"clip": str(path), "status": "failed", "reason": str(exc)}
+    except Exception as exc:  # a batch keeps going; the row says what broke
+        return {"clip": str(path), "status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
+    s = traj.metadata["summary"]
+    return {"clip": str(path), "status": "ok", "output": str(out), "frames": s["frames"],
+            "zmp_margin_min_mm": s["zmp_margin_min_mm"], "sole_drift_mm": s["sole_drift_mm"],
+            "arm_fidelity_deg": s["fidelity"]["arm"]["mean"], "warnings": s["warnings"]}
+
+
+def _convert_batch(args: argparse.Namespace, files: list[Path]) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    if not files:
+        raise RetargetError(f"{args.input}: no capture files ({', '.join(CAPTURE_SUFFIXES)}) found")
+    out_dir = Path(args.output or "converted")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    robot_name = Path(args.profile).stem if args.profile else args.robot
+    suffix = args.format or "npz"
+    jobs = [(str(f), str(out_dir / f"{f.stem}_{robot_name}.{suffix}"), args.robot, args.urdf, args.profile,
+             args.format, _overrides(args), _convert_options(args)) for f in files]
+    rows: list[dict[str, Any]] = []
+    if args.quiet:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            rows = list(pool.map(_convert_one, jobs))
+    else:
+        from rich.progress import Progress
+
+        with Progress(console=_stderr_console(), transient=True) as bar, \
+                ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            task = bar.add_task(f"converting {len(jobs)} clips", total=len(jobs))
+            for row in pool.map(_convert_one, jobs):
+                rows.append(row)
+                bar.advance(task)
+    failed = [r for r in rows if r["status"] != "ok"]
+    if args.json:
+        print(json.dumps({"clips": rows, "failed": len(failed)}, indent=2, default=str))
+    else:
+        print("| clip | frames | status | ZMP margin min mm | drift mm | arm fidelity deg |")
+        print("|---|---|---|---|---|---|")
+        for r in rows:
+            if r["status"] == "ok":
+                print(f"| {Path(r['clip']).name} | {r['frames']} | ok | {r['zmp_margin_min_mm']:.1f} | "
+                      f"{r['sole_drift_mm']:.3f} | {r['arm_fidelity_deg']:.1f} |")
+            else:
+                print(f"| {Path(r['clip']).name} | - | FAILED: {r['reason']} | - | - | - |")
+        print(f"{len(rows) - len(failed)} converted, {len(failed)} failed; outputs in {out_dir}")
+    return 1 if failed else 0
+
+
 def _stderr_console():
     from rich.console import Console
 
@@ -168,10 +288,55 @@ def cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from bench.stages import format_table, run_benchmark
+
+    clip = args.clip or str(Path(__file__).resolve().parent.parent / "data" / "samples" / "reach.bvh")
+    if args.repeat < 1:
+        raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
+    result = run_benchmark(clip, args.robot, repeat=args.repeat, scaling=args.scaling)
+    print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
+    return 0
+
+
+def cmd_stream(args: argparse.Namespace) -> int:
+    from stream.session import StreamingRetargeter
+    from stream.udp import parse_address, serve
+
+    parse_address(args.listen)
+    parse_address(args.send)
+    session = StreamingRetargeter(args.robot, fps=args.fps, lead_in=args.lead_in, solver=args.solver)
+    print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr)
+    report = serve(session, args.listen, args.send, max_frames=args.max_frames, idle_timeout=args.idle_timeout)
+    summary = report.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{summary['frames']} frames; {summary['malformed']} malformed, {summary['out_of_order']} out of order, "
+              f"{summary['gap_frames']} predicted for gaps; latency p50 {summary['latency_p50_ms']:.2f} ms, "
+              f"p99 {summary['latency_p99_ms']:.2f} ms")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from stream.udp import replay
+
+    sent = replay(args.file, args.to, rate=args.rate, **_overrides(args))
+    print(f"sent {sent} frames to {args.to}", file=sys.stderr)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    import exporters.cli
+
+    return exporters.cli.run(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    handlers = {"inspect": cmd_inspect, "convert": cmd_convert, "robots": cmd_robots}
+    handlers = {"inspect": cmd_inspect, "convert": cmd_convert, "robots": cmd_robots, "bench": cmd_bench,
+                "stream": cmd_stream, "replay": cmd_replay, "export": _export}
     try:
         return handlers[args.command](args)
     except RetargetError as exc:

@@ -66,6 +66,40 @@ class JointLimits:
         return cls(lower + m, upper - m, velocity_factor * np.asarray(velocity, float))
 
 
+class Limiter:
+    """The limiter one frame at a time (live streams); :func:`limit` runs it over a clip.
+
+    Args:
+        start: (J,) angles at the first frame (clamped into the limits).
+        fps: frame rate, Hz.  limits: the limits.  zone: deceleration zone, rad.
+    """
+
+    def __init__(self, start: np.ndarray, fps: float, limits: JointLimits, zone: float = DEFAULT_ZONE):
+        if fps <= 0:
+            raise OptionError(f"fps must be positive, got {fps}")
+        if zone <= 0:
+            raise OptionError(f"deceleration zone must be positive, got {zone}")
+        self.dt = 1.0 / fps
+        self.limits = limits
+        self.zone = np.maximum(zone, 2.0 * limits.velocity * self.dt)
+        self.position = np.clip(np.asarray(start, dtype=float), limits.lower, limits.upper)
+        self.limited_frames = np.zeros(self.position.shape[0], dtype=int)
+
+    def step(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Move towards ``target`` (J,) for one frame; returns (angles, velocities) (J,)."""
+        lo, hi, vmax = self.limits.lower, self.limits.upper, self.limits.velocity
+        q = self.position
+        v = (np.asarray(target, dtype=float) - q) / self.dt
+        up_room = np.clip((hi - q) / self.zone, 0.0, 1.0) * vmax
+        down_room = np.clip((q - lo) / self.zone, 0.0, 1.0) * vmax
+        v_lim = np.clip(np.clip(v, -down_room, up_room), -vmax, vmax)
+        q_new = np.clip(q + v_lim * self.dt, lo, hi)
+        self.limited_frames += (np.abs(q_new - target) > 1e-9) & (np.abs(v - v_lim) > 1e-9)
+        velocity = (q_new - q) / self.dt
+        self.position = q_new
+        return q_new.copy(), velocity
+
+
 def limit(targets: np.ndarray, fps: float, limits: JointLimits, zone: float = DEFAULT_ZONE,
           start: np.ndarray | None = None) -> LimitedJoints:
     """Follow ``targets`` (N, J) within ``limits``.
@@ -78,29 +112,11 @@ def limit(targets: np.ndarray, fps: float, limits: JointLimits, zone: float = DE
         start: (J,) angles at frame 0 (default: the first target, clamped into the limits).
     """
     targets = np.asarray(targets, dtype=float)
-    if fps <= 0:
-        raise OptionError(f"fps must be positive, got {fps}")
-    if zone <= 0:
-        raise OptionError(f"deceleration zone must be positive, got {zone}")
-    n, j = targets.shape
-    dt = 1.0 / fps
-    lo, hi, vmax = limits.lower, limits.upper, limits.velocity
-    zone_eff = np.maximum(zone, 2.0 * vmax * dt)
+    limiter = Limiter(targets[0] if start is None else start, fps, limits, zone)
+    limiter.limited_frames += np.abs(limiter.position - targets[0]) > 1e-12
     out = np.empty_like(targets)
-    counts = np.zeros(j, dtype=int)
-    q = np.clip(targets[0] if start is None else np.asarray(start, float), lo, hi)
-    counts += (np.abs(q - targets[0]) > 1e-12)
-    out[0] = q
-    for k in range(1, n):
-        step = targets[k] - q
-        v = step / dt
-        up_room = np.clip((hi - q) / zone_eff, 0.0, 1.0) * vmax
-        down_room = np.clip((q - lo) / zone_eff, 0.0, 1.0) * vmax
-        v_lim = np.clip(v, -down_room, up_room)
-        v_lim = np.clip(v_lim, -vmax, vmax)
-        q = np.clip(q + v_lim * dt, lo, hi)
-        counts += (np.abs(q - targets[k]) > 1e-9) & (np.abs(v - v_lim) > 1e-9)
-        out[k] = q
-    vel = np.zeros_like(out)
-    vel[1:] = np.diff(out, axis=0) * fps
-    return LimitedJoints(out, vel, counts)
+    vel = np.zeros_like(targets)
+    out[0] = limiter.position
+    for k in range(1, targets.shape[0]):
+        out[k], vel[k] = limiter.step(targets[k])
+    return LimitedJoints(out, vel, limiter.limited_frames.copy())

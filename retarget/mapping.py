@@ -29,7 +29,16 @@ import pinocchio as pin
 
 from ik.robot import ChainSpec, Robot
 from retarget.errors import ProfileError
-from retarget.rotations import angle_about, axis_angle_matrix, log3, rotate_about, unit, wrap_near
+from retarget.rotations import (
+    angle_about,
+    axis_angle_matrix,
+    cross,
+    log3,
+    matrix_to_quat,
+    rotate_about,
+    unit,
+    wrap_near,
+)
 
 
 @dataclass(frozen=True)
@@ -112,9 +121,7 @@ def chain_models(robot: Robot) -> list[ChainModel]:
 # ---------------------------------------------------------------------------------------------
 def twist_angle(rotations: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """Twist angle (N,) of rotations (N, 3, 3) about a unit axis (swing-twist decomposition)."""
-    from scipy.spatial.transform import Rotation
-
-    quat = Rotation.from_matrix(rotations).as_quat()  # x, y, z, w
+    quat = matrix_to_quat(rotations)  # x, y, z, w
     return 2.0 * np.arctan2(quat[:, :3] @ axis, quat[:, 3])
 
 
@@ -130,7 +137,7 @@ def davenport_angles(rotations: np.ndarray, n1: np.ndarray, n2: np.ndarray, n3: 
     """
     c = np.einsum("i,nij,j->n", n1, rotations, n3)
     a_coef = n1 @ n3 - (n1 @ n2) * (n2 @ n3)
-    b_coef = n1 @ np.cross(n2, n3)
+    b_coef = n1 @ cross(n2, n3)
     d_coef = (n1 @ n2) * (n2 @ n3)
     radius = np.hypot(a_coef, b_coef)
     if radius < 1e-9:
@@ -150,7 +157,7 @@ def davenport_angles(rotations: np.ndarray, n1: np.ndarray, n2: np.ndarray, n3: 
     return out
 
 
-def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iterations: int = 6) -> np.ndarray:
+def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iterations: int = 3) -> np.ndarray:
     """Gauss-Newton on the geodesic error ||log(R(delta)^T R)|| (delta: (N, k) relative angles)."""
     delta = delta.copy()
     k = len(axes)
@@ -166,18 +173,21 @@ def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iteratio
         for i in reversed(range(k)):
             jac[:, :, i] = np.einsum("nji,j->ni", tail, axes[i])
             tail = mats[i] @ tail
-        step = np.einsum("nij,nj->ni", np.linalg.pinv(jac), residual)
+        # normal equations of the (3 x k) least-squares step, k <= 2 here
+        jtj = np.einsum("nik,nil->nkl", jac, jac) + 1e-12 * np.eye(k)
+        step = np.linalg.solve(jtj, np.einsum("nik,ni->nk", jac, residual)[..., None])[..., 0]
         delta += step
-        if np.max(np.abs(step)) < 1e-10:
+        if np.max(np.abs(step)) < 1e-9:
             break
     return delta
 
 
-def decompose(rotations: np.ndarray, chain: ChainModel) -> np.ndarray:
+def decompose(rotations: np.ndarray, chain: ChainModel, previous: np.ndarray | None = None) -> np.ndarray:
     """Absolute joint angles (N, k) of a chain whose rotations (N, 3, 3) are given.
 
     Angles are continuous over frames (unwrapped), the first frame chosen inside the limits where
-    one solution is.
+    one solution is, or nearest ``previous`` (k,) absolute angles when given (a live stream decodes
+    one frame at a time and keeps continuity this way).
     """
     rotations = np.asarray(rotations, dtype=float)
     axes = chain.axes
@@ -185,7 +195,7 @@ def decompose(rotations: np.ndarray, chain: ChainModel) -> np.ndarray:
     if k == 1:
         delta = twist_angle(rotations, axes[0])[:, None]
     elif k == 2:
-        n3 = unit(np.cross(axes[0], axes[1]))
+        n3 = unit(cross(axes[0], axes[1]))
         start = davenport_angles(rotations, axes[0], axes[1], n3)
         # the branch with the smaller residual third angle is the better start
         third = np.abs(wrap_near(start[..., 2], 0.0))
@@ -193,17 +203,17 @@ def decompose(rotations: np.ndarray, chain: ChainModel) -> np.ndarray:
         delta = np.where(pick[:, None], start[1][:, :2], start[0][:, :2])
         delta = _refine(rotations, axes, delta)
         delta = wrap_near(delta, 0.0)
-        return _continuous(delta[None], chain)
+        return _continuous(delta[None], chain, previous)
     else:
         try:
             branches = davenport_angles(rotations, axes[0], axes[1], axes[2])
         except ProfileError as exc:
             raise ProfileError(f"chain {chain.name}: {exc}") from None
-        return _continuous(branches, chain)
-    return _continuous(delta[None], chain)
+        return _continuous(branches, chain, previous)
+    return _continuous(delta[None], chain, previous)
 
 
-def _continuous(branches: np.ndarray, chain: ChainModel) -> np.ndarray:
+def _continuous(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | None = None) -> np.ndarray:
     """Pick, frame by frame, the branch (B, N, k) nearest the previous frame; unwrap; absolutise.
 
     Each candidate is shifted by multiples of 2 pi to lie near the previous frame (the first frame:
@@ -220,13 +230,14 @@ def _continuous(branches: np.ndarray, chain: ChainModel) -> np.ndarray:
         violation = np.sum(np.maximum(cands - hi, 0.0) + np.maximum(lo - cands, 0.0), axis=-1)
         return 1e3 * violation + np.sum(np.abs(cands - prev), axis=-1)
 
-    prev = np.zeros(k)
+    have_prev = previous is not None
+    prev = np.asarray(previous, dtype=float) - chain.neutral if have_prev else np.zeros(k)
     for t in range(n):
-        anchor = mid if t == 0 else prev
+        anchor = mid if (t == 0 and not have_prev) else prev
         cands = wrap_near(branches[:, t], anchor)
         # alternatives one turn away that may come back inside the limits
         shifted = np.concatenate([cands, cands + 2 * np.pi, cands - 2 * np.pi])
-        c = cost(shifted, prev if t > 0 else np.zeros(k))
+        c = cost(shifted, prev)
         out[t] = shifted[int(np.argmin(c))]
         prev = out[t]
     return out + chain.neutral

@@ -32,16 +32,14 @@ Apart from the atomic-write helpers at the end, everything here is a pure functi
 from __future__ import annotations
 
 import math
-import os
-import uuid
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError, OptionError
+from retarget.files import atomic_write_bytes, atomic_write_text  # noqa: F401 (re-exported)
 from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
 
 #: Metres per unit of each length unit a capture may use.
@@ -473,23 +471,3 @@ def check_fps(fps: float) -> float:
     return rate
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``, so a
-    reader never sees a half-written file. The file gets the usual permissions (0666 less umask)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """:func:`atomic_write_bytes` for UTF-8 text (line ends written as given)."""
-    return atomic_write_bytes(path, text.encode("utf-8"))

@@ -1,0 +1,156 @@
+"""Benchmark of the conversion, stage by stage, against the kinematic floor, in one run.
+
+Stages (single process, wall time with ``time.perf_counter``, best of ``repeat`` runs):
+
+* ``read``: the capture file -> HumanMotion;
+* ``map``: calibration and chain decomposition;
+* ``smooth``: offline Kalman + RTS;
+* ``limit``: lead-in and safety limiter;
+* ``balance_qp`` / ``balance_pinv``: stabiliser + two-task IK per solver;
+* ``evaluate``: multibody ZMP, CoM, fidelity and the summary of the result;
+* ``write``: the NPZ trajectory file;
+* ``convert``: the whole library conversion (``retarget.convert`` + save), for the default solver.
+
+The kinematic floor is what any IK needs at least, for the same frames: Pinocchio forward
+kinematics with all joint Jacobians, the CoM Jacobian and both sole frame Jacobians, per frame.
+Ratios measured in the same run are robust to this machine being shared; absolute frames per
+second are not.
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from retarget.motion import HumanMotion
+
+
+@dataclass
+class BenchResult:
+    """Per stage seconds and frames per second, the floor, the ratio, peak RSS (MiB)."""
+
+    clip: str
+    robot: str
+    frames: int
+    seconds: dict[str, float] = field(default_factory=dict)
+    fps: dict[str, float] = field(default_factory=dict)
+    floor_seconds: float = 0.0
+    ratio_to_floor: float = 0.0
+    peak_rss_mib: float = 0.0
+    scaling: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _best(fn, repeat: int):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def kinematic_floor(robot, configurations: np.ndarray) -> float:
+    """Seconds for FK + joint Jacobians + CoM Jacobian + both sole Jacobians over the configurations."""
+    model = robot.model
+    data = model.createData()
+    fids = list(robot.sole_frame_ids.values())
+    start = time.perf_counter()
+    for q in configurations:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        pin.jacobianCenterOfMass(model, data, False)
+        for fid in fids:
+            pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL)
+    return time.perf_counter() - start
+
+
+def loop_motion(motion: HumanMotion, times: int) -> HumanMotion:
+    """A clip ``times`` as long, played forwards then backwards alternately (continuous)."""
+    parts = [motion.positions if i % 2 == 0 else motion.positions[::-1] for i in range(times)]
+    quats = [motion.orientations if i % 2 == 0 else motion.orientations[::-1] for i in range(times)]
+    valid = [motion.valid if i % 2 == 0 else motion.valid[::-1] for i in range(times)]
+    return HumanMotion(motion.fps, motion.segments, np.concatenate(parts), np.concatenate(quats),
+                       np.concatenate(valid), f"{motion.source} (x{times})", dict(motion.info))
+
+
+def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, scaling: bool = True,
+                  out_dir: str | Path | None = None) -> BenchResult:
+    """Time every stage on one clip; see the module docstring."""
+    import tempfile
+
+    import retarget
+    from ik.balance import BalanceOptions, track
+    from ik.robot import load_robot
+    from retarget.limiter import JointLimits, limit
+    from retarget.pipeline import ConvertOptions, _smoothstep, convert, map_motion
+    from retarget.smoothing import smooth_offline
+
+    robot = load_robot(robot_name)
+    t_read, motion = _best(lambda: retarget.load_motion(clip), repeat)
+    opts = ConvertOptions()
+    t_map, targets = _best(lambda: map_motion(motion, robot, opts.calibration), repeat)
+    t_smooth, smoothed = _best(lambda: smooth_offline(targets.angles, motion.fps, targets.valid), repeat)
+    standing = robot.joint_positions(robot.q_standing)
+    n_lead = int(round(opts.lead_in * motion.fps))
+    limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, opts.velocity_factor)
+
+    def limiting():
+        s = _smoothstep(n_lead)[:, None]
+        path = np.vstack([standing + s * (smoothed.positions[0] - standing), smoothed.positions])
+        return limit(path, motion.fps, limits, zone=opts.limit_zone, start=np.clip(standing, limits.lower, limits.upper))
+
+    t_limit, limited = _best(limiting, repeat)
+    result = BenchResult(str(clip), robot_name, int(limited.positions.shape[0]))
+    balanced = None
+    for solver in ("qp", "pinv"):
+        t, balanced_s = _best(lambda s=solver: track(robot, limited.positions, limited.velocities, motion.fps,
+                                                     options=BalanceOptions(solver=s)), repeat)
+        result.seconds[f"balance_{solver}"] = t
+        if solver == "qp":
+            balanced = balanced_s
+    t_convert, traj = _best(lambda: convert(motion, robot), repeat)
+    tmp = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="retarget-bench-"))
+    t_write, _ = _best(lambda: traj.save(tmp / "bench.npz"), repeat)
+    mapped_total = t_map + t_smooth + t_limit + result.seconds["balance_qp"]
+    result.seconds.update({"read": t_read, "map": t_map, "smooth": t_smooth, "limit": t_limit,
+                           "evaluate": max(t_convert - mapped_total, 0.0), "write": t_write,
+                           "convert": t_convert + t_write})
+    result.fps = {k: result.frames / v if v > 0 else float("inf") for k, v in result.seconds.items()}
+    floor = min(kinematic_floor(robot, balanced.configurations) for _ in range(repeat))
+    result.floor_seconds = floor
+    result.fps["kinematic_floor"] = result.frames / floor
+    result.ratio_to_floor = result.seconds["convert"] / floor
+    if scaling:
+        long = loop_motion(motion, 10)
+        t1, _ = _best(lambda: convert(motion, robot), 1)
+        t10, _ = _best(lambda: convert(long, robot), 1)
+        result.scaling = {"frames_1x": motion.n_frames, "frames_10x": long.n_frames, "seconds_1x": t1,
+                          "seconds_10x": t10, "ratio": t10 / t1}
+    result.peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return result
+
+
+def format_table(result: BenchResult) -> str:
+    """Markdown table of a benchmark result."""
+    lines = [f"clip {result.clip}, robot {result.robot}, {result.frames} output frames",
+             "", "| stage | seconds | frames/s |", "|---|---|---|"]
+    order = ["read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "evaluate", "write", "convert"]
+    for key in order:
+        if key in result.seconds:
+            lines.append(f"| {key} | {result.seconds[key]:.4f} | {result.fps[key]:.0f} |")
+    lines.append(f"| kinematic floor (FK + Jacobians) | {result.floor_seconds:.4f} | {result.fps['kinematic_floor']:.0f} |")
+    lines += ["", f"whole conversion / kinematic floor: {result.ratio_to_floor:.1f}x",
+              f"peak RSS: {result.peak_rss_mib:.0f} MiB"]
+    if result.scaling:
+        s = result.scaling
+        lines.append(f"scaling: {s['frames_1x']} frames {s['seconds_1x']:.2f} s, {s['frames_10x']} frames "
+                     f"{s['seconds_10x']:.2f} s: {s['ratio']:.1f}x time for 10x frames")
+    return "\n".join(lines)

@@ -1,0 +1,220 @@
+"""Live retargeting: body-tracker frames in, balanced robot commands out, one frame at a time.
+
+The same stages as file conversion, each in its causal form: calibration on the first frame,
+chain decomposition with continuity from the previous frame, the causal Kalman filter
+(:class:`retarget.smoothing.CausalJointFilter`), a lead-in blend from the standing configuration,
+the safety limiter (:class:`retarget.limiter.Limiter`) and the balanced two-task IK
+(:class:`ik.balance.BalanceTracker`). Every command respects the joint limits and keeps both feet
+where they started.
+
+Frames: world z up, metres (the generic segment-pose format, ``retarget/readers/segments.py``).
+Segments a frame lacks, or marks invalid, are predicted by the filter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ik.balance import BalanceOptions, BalanceTracker
+from ik.robot import Robot, load_robot
+from retarget.calibration import reference_frames
+from retarget.errors import InputError, OptionError
+from retarget.limiter import DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, Limiter
+from retarget.mapping import chain_models, decompose
+from retarget.smoothing import DEFAULT_MEASUREMENT_STD, CausalJointFilter
+
+
+@dataclass
+class TrackerFrame:
+    """One body-tracker frame.
+
+    Attributes:
+        time: seconds (any origin, increasing).
+        poses: segment name -> (position (3,) m, quaternion (4,) x,y,z,w, valid).
+    """
+
+    time: float
+    poses: dict[str, tuple[np.ndarray, np.ndarray, bool]]
+
+
+@dataclass
+class RobotCommand:
+    """What the session sends for one frame.
+
+    Attributes:
+        time: the tracker frame's time, s.  frame: index of the command.
+        joint_positions, joint_velocities: (J,) rad, rad/s, in ``joint_names`` order.
+        base_position (3,) m, base_orientation (4,) x,y,z,w: the floating base (world).
+        com (3,) m.  predicted: segments that were predicted, not measured, at this frame.
+    """
+
+    time: float
+    frame: int
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    com: np.ndarray
+    predicted: list[str] = field(default_factory=list)
+
+    def as_dict(self, joint_names: list[str] | None = None) -> dict:
+        out = {"t": self.time, "frame": self.frame, "q": self.joint_positions.tolist(),
+               "qd": self.joint_velocities.tolist(),
+               "base": {"p": self.base_position.tolist(), "q": self.base_orientation.tolist()},
+               "com": self.com.tolist()}
+        if joint_names is not None:
+            out["joint_names"] = joint_names
+        return out
+
+
+@dataclass
+class StreamStats:
+    """Counters of a session: frames done, frames predicted for gaps, frames skipped and why."""
+
+    frames: int = 0
+    gap_frames: int = 0
+    out_of_order: int = 0
+    malformed: int = 0
+    missing_segments: int = 0
+
+
+class StreamingRetargeter:
+    """Takes tracker frames one at a time and returns robot commands.
+
+    Args:
+        robot: a bundled robot name or a :class:`Robot`.
+        fps: the tracker's frame rate, Hz (frames further apart are a dropout: the missing frames
+            are predicted).
+        lead_in: seconds of blend from the standing configuration.
+        solver: ``"qp"`` or ``"pinv"``.
+        max_gap: at most this many missing frames are predicted for one gap.
+    """
+
+    def __init__(self, robot: str | Robot = "talos", fps: float = 30.0, lead_in: float = 1.0, solver: str = "qp",
+                 measurement_std: float = DEFAULT_MEASUREMENT_STD, velocity_factor: float = DEFAULT_VELOCITY_FACTOR,
+                 max_gap: int = 10):
+        if not fps > 0:
+            raise OptionError(f"fps must be > 0, got {fps}")
+        if lead_in < 0:
+            raise OptionError(f"lead-in must be >= 0 s, got {lead_in}")
+        self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
+        self.fps = float(fps)
+        self.lead_frames = int(round(lead_in * fps))
+        self.solver = solver
+        self.measurement_std = measurement_std
+        self.velocity_factor = velocity_factor
+        self.max_gap = max_gap
+        self.chains = chain_models(self.robot)
+        self._driven = np.zeros(self.robot.n_joints, dtype=bool)
+        for chain in self.chains:
+            self._driven[chain.joints] = True
+        self.stats = StreamStats()
+        self._offsets: dict[str, np.ndarray] | None = None
+        self._last_time: float | None = None
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self.robot.joint_names)
+
+    # ------------------------------------------------------------------------------------------
+    def _start(self, frame: TrackerFrame) -> None:
+        robot = self.robot
+        positions = {s: np.asarray(p, float) for s, (p, _, ok) in frame.poses.items() if ok}
+        if "pelvis" not in positions or "chest" not in positions:
+            raise InputError(None, "first frame", "a stream must start with valid pelvis and chest segments")
+        frames = reference_frames(positions)
+        self._offsets = {}
+        for seg, a_ref in frames.items():
+            r_src = Rotation.from_quat(frame.poses[seg][1]).as_matrix()
+            self._offsets[seg] = r_src.T @ a_ref
+        self._pelvis_ref = frames["pelvis"]
+        self._standing = robot.joint_positions(robot.q_standing)
+        self._angles = self._standing.copy()
+        self._reference: dict[str, np.ndarray] = {}
+        first = self._map(frame)[0]
+        for chain in self.chains:
+            if chain.spec.relative:
+                self._reference[chain.name] = first[chain.joints].copy()
+        self._filter = CausalJointFilter(self._relative(first), self.fps, measurement_std=self.measurement_std)
+        limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, self.velocity_factor)
+        self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits, DEFAULT_ZONE)
+        q0 = robot.q_standing.copy()
+        q0[robot.idx_q] = self._limiter.position
+        self._tracker = BalanceTracker(robot, self.fps, q0, BalanceOptions(solver=self.solver))
+        self._base_start = self._tracker.config.data.oMi[1].rotation.copy()
+        self._frame_index = 0
+        self._prev_target = self._limiter.position.copy()
+
+    def _map(self, frame: TrackerFrame) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute chain angles (J,) and a per-joint measured mask (J,) for one frame."""
+        angles = self._angles.copy()
+        measured = np.zeros(self.robot.n_joints, dtype=bool)
+        rot = {}
+        for seg, (_, quat, ok) in frame.poses.items():
+            if ok and seg in self._offsets:
+                rot[seg] = Rotation.from_quat(quat).as_matrix() @ self._offsets[seg]
+        for chain in self.chains:
+            p, c = chain.spec.parent_segment, chain.spec.child_segment
+            if p in rot and c in rot:
+                rel = rot[p].T @ rot[c]
+                angles[chain.joints] = decompose(rel[None], chain, previous=self._angles[chain.joints])[0]
+                measured[chain.joints] = True
+        self._angles = angles
+        self._pelvis = rot.get("pelvis")
+        return angles, measured
+
+    def _relative(self, angles: np.ndarray) -> np.ndarray:
+        out = angles.copy()
+        for chain in self.chains:
+            if chain.name in self._reference:
+                out[chain.joints] = self._standing[chain.joints] + angles[chain.joints] - self._reference[chain.name]
+        return out
+
+    # ------------------------------------------------------------------------------------------
+    def push(self, frame: TrackerFrame) -> RobotCommand | None:
+        """Process one tracker frame; returns the command, or None when the frame is skipped."""
+        if self._last_time is not None and frame.time <= self._last_time:
+            self.stats.out_of_order += 1
+            return None
+        if self._offsets is None:
+            self._start(frame)
+        else:
+            gap = int(round((frame.time - self._last_time) * self.fps)) - 1
+            for _ in range(min(max(gap, 0), self.max_gap)):
+                self._advance(None, None)
+                self.stats.gap_frames += 1
+        self._last_time = frame.time
+        angles, measured = self._map(frame)
+        predicted = [s for s, (_, _, ok) in frame.poses.items() if not ok]
+        if not measured[self._driven].all():
+            self.stats.missing_segments += 1
+        q = self._advance(self._relative(angles), measured)
+        self.stats.frames += 1
+        tracker = self._tracker
+        velocity = self._last_velocity
+        return RobotCommand(frame.time, self._frame_index, self.robot.joint_positions(q).copy(), velocity,
+                            q[:3].copy(), q[3:7].copy(), tracker.com.copy(), predicted)
+
+    def _advance(self, angles: np.ndarray | None, measured: np.ndarray | None) -> np.ndarray:
+        """Filter, blend, limit and balance one frame (angles None: a predicted frame)."""
+        if angles is None:
+            smoothed, _ = self._filter.step(self._angles, np.zeros(self.robot.n_joints, dtype=bool))
+        else:
+            smoothed, _ = self._filter.step(angles, measured)
+        k = self._frame_index
+        if self.lead_frames and k < self.lead_frames:
+            s = k / self.lead_frames
+            blend = s**3 * (10 - 15 * s + 6 * s**2)
+            smoothed = self._standing + blend * (smoothed - self._standing)
+        target, velocity = self._limiter.step(smoothed)
+        base = None
+        if self._pelvis is not None and angles is not None:
+            base = (self._pelvis @ self._pelvis_ref.T) @ self._base_start
+        q = self._tracker.step(self._prev_target, velocity, base)
+        self._prev_target = target
+        self._last_velocity = (self.robot.joint_positions(q) - self.robot.joint_positions(self._tracker.history[-2])) * self.fps
+        self._frame_index += 1
+        return q

@@ -1,0 +1,27 @@
+"""bench.stages: the benchmark runs and reports every stage, the floor and the ratio."""
+
+from bench.stages import format_table, loop_motion, run_benchmark
+from tests.conftest import REPO
+
+SAMPLE = REPO / "data" / "samples" / "reach.bvh"
+
+
+def test_benchmark_reports_every_stage():
+    result = run_benchmark(SAMPLE, "g1", repeat=1, scaling=False)
+    for stage in ("read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "write", "convert"):
+        assert result.seconds[stage] > 0 and result.fps[stage] > 0
+    assert result.floor_seconds > 0 and result.ratio_to_floor > 1
+    assert result.peak_rss_mib > 0
+    assert "kinematic floor" in format_table(result)
+
+
+def test_loop_motion_is_continuous():
+    import numpy as np
+
+    import retarget
+
+    motion = retarget.load_motion(SAMPLE)
+    long = loop_motion(motion, 3)
+    assert long.n_frames == 3 * motion.n_frames
+    jumps = np.abs(np.diff(long.positions, axis=0)).max()
+    assert jumps <= np.abs(np.diff(motion.positions, axis=0)).max() + 1e-12

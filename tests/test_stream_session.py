@@ -1,0 +1,88 @@
+"""stream.session: frame-by-frame retargeting keeps the invariants and follows file conversion."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import retarget
+from stabiliser.support import signed_distance
+from stabiliser.zmp import trajectory_zmp
+from stream.session import StreamingRetargeter, TrackerFrame
+from tests.conftest import DATA, require
+
+CLIP = "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh"
+
+
+def frames_of(motion):
+    for k in range(motion.n_frames):
+        yield TrackerFrame(k / motion.fps, {s: (motion.positions[k, i], motion.orientations[k, i], bool(motion.valid[k, i]))
+                                            for i, s in enumerate(motion.segments)})
+
+
+def run_stream(motion, robot="talos", drop=()):
+    session = StreamingRetargeter(robot, fps=motion.fps)
+    commands = [session.push(f) for k, f in enumerate(frames_of(motion)) if k not in drop]
+    return session, [c for c in commands if c is not None]
+
+
+def check_invariants(session, commands):
+    robot = session.robot
+    q = np.array([c.joint_positions for c in commands])
+    assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
+    configs = np.array([np.concatenate([c.base_position, c.base_orientation, c.joint_positions]) for c in commands])
+    dt = np.diff([c.time for c in commands])[:, None]   # a dropout makes one step span several frames
+    v = np.array([pin.difference(robot.model, a, b) for a, b in zip(configs[:-1], configs[1:], strict=True)]) / dt
+    assert np.all(np.abs(v[:, 6:]) <= robot.velocity_limit)
+    data = robot.model.createData()
+    start = {}
+    for k, qq in enumerate(configs):
+        pin.framesForwardKinematics(robot.model, data, qq)
+        for side, fid in robot.sole_frame_ids.items():
+            if k == 0:
+                start[side] = data.oMf[fid].copy()
+            assert np.linalg.norm(data.oMf[fid].translation - start[side].translation) < 5e-4
+    # the ZMP of each run of consecutive frames (a dropout breaks the finite differences)
+    breaks = np.flatnonzero(dt[:, 0] > 1.5 / session.fps) + 1
+    for run in np.split(np.arange(len(configs)), breaks):
+        if len(run) >= 3:
+            zmp = trajectory_zmp(robot.model, configs[run], session.fps)
+            assert signed_distance(zmp[1:-1], session._tracker.polygon).min() > 0.02
+
+
+@pytest.mark.parametrize("robot", ["talos", "g1"])
+def test_stream_keeps_invariants_and_follows_file_conversion(robot):
+    motion = retarget.load_motion(require(DATA / CLIP))
+    session, commands = run_stream(motion, robot)
+    assert len(commands) == motion.n_frames
+    check_invariants(session, commands)
+    traj = retarget.convert(motion, robot)
+    arms = session.robot.joints_of(session.robot.profile.groups["arms"])
+    streamed = np.array([c.joint_positions for c in commands])[:, arms]
+    # same frames at the end of the clip (file conversion adds its lead-in before the clip)
+    diff = np.degrees(np.abs(streamed[-60:] - traj.joint_positions[-60:, arms]))
+    assert diff.mean() < 5.0
+
+
+def test_out_of_order_and_gaps():
+    motion = retarget.load_motion(require(DATA / CLIP)).slice(0, 80)
+    session = StreamingRetargeter("talos", fps=motion.fps)
+    frames = list(frames_of(motion))
+    out = [session.push(f) for f in frames[:40]]
+    assert session.push(frames[10]) is None            # late / out of order: skipped
+    out += [session.push(f) for f in frames[45:]]       # a dropout of 5 frames (40-44): predicted
+    assert session.stats.out_of_order == 1 and session.stats.gap_frames == 5
+    check_invariants(session, [c for c in out if c is not None])
+
+
+def test_missing_segments_are_predicted():
+    motion = retarget.load_motion(require(DATA / CLIP)).slice(0, 60)
+    session = StreamingRetargeter("talos", fps=motion.fps)
+    out = []
+    for k, f in enumerate(frames_of(motion)):
+        if 20 <= k < 30:
+            p, q, _ = f.poses["right_forearm"]
+            f.poses["right_forearm"] = (p, q, False)
+        out.append(session.push(f))
+    assert session.stats.missing_segments == 10
+    assert "right_forearm" in out[25].predicted
+    check_invariants(session, out)
