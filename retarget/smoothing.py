@@ -63,8 +63,8 @@ def _block_model(n_joints: int, dt: float, model: str, process_std: float):
     return f, q, h, m
 
 
-def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: float,
-                 process_std: float | None) -> tuple[KalmanFilter, int]:
+def _checked_noise(dt: float, model: str, measurement_std: float, process_std: float | None) -> float:
+    """Validate the filter options; returns the process noise (the model's default when None)."""
     if dt <= 0 or not np.isfinite(dt):
         raise OptionError(f"time step must be positive, got {dt}")
     if measurement_std <= 0:
@@ -72,6 +72,12 @@ def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: floa
     process_std = DEFAULT_PROCESS_STD.get(model, 1.0) if process_std is None else process_std
     if process_std <= 0:
         raise OptionError(f"process noise must be positive, got {process_std}")
+    return process_std
+
+
+def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: float,
+                 process_std: float | None) -> tuple[KalmanFilter, int]:
+    process_std = _checked_noise(dt, model, measurement_std, process_std)
     n = first.shape[0]
     f, q, h, m = _block_model(n, dt, model, process_std)
     kf = KalmanFilter(dim_x=n * m, dim_z=n)
@@ -148,13 +154,7 @@ def _first_valid(angles: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 def _block_start(first: np.ndarray, dt: float, model: str, measurement_std: float, process_std: float | None):
     """One joint's F, Q and the batched initial state (J, m) and covariance (J, m, m)."""
-    if dt <= 0 or not np.isfinite(dt):
-        raise OptionError(f"time step must be positive, got {dt}")
-    if measurement_std <= 0:
-        raise OptionError(f"measurement noise must be positive, got {measurement_std}")
-    process_std = DEFAULT_PROCESS_STD.get(model, 1.0) if process_std is None else process_std
-    if process_std <= 0:
-        raise OptionError(f"process noise must be positive, got {process_std}")
+    process_std = _checked_noise(dt, model, measurement_std, process_std)
     f, q, _, m = _block_model(1, dt, model, process_std)
     x = np.zeros((first.shape[0], m))
     x[:, 0] = first
