@@ -7,9 +7,9 @@ Stages (single process, wall time with ``time.perf_counter``, best of ``repeat``
 * ``smooth``: offline Kalman + RTS;
 * ``limit``: lead-in and safety limiter;
 * ``balance_qp`` / ``balance_pinv``: stabiliser + two-task IK per solver;
-* ``evaluate``: multibody ZMP, CoM, fidelity and the summary of the result;
+* ``evaluate``: multibody ZMP, CoM, fidelity and the summary of the result (timed inside convert);
 * ``write``: the NPZ trajectory file;
-* ``convert``: the whole library conversion (``retarget.convert`` + save), for the default solver.
+* ``convert``: the whole job, read + ``retarget.convert`` (default solver) + write.
 
 The kinematic floor is what any IK needs at least, for the same frames: Pinocchio forward
 kinematics with all joint Jacobians, the CoM Jacobian and both sole frame Jacobians, per frame.
@@ -119,10 +119,9 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
     t_convert, traj = _best(lambda: convert(motion, robot), repeat)
     tmp = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="retarget-bench-"))
     t_write, _ = _best(lambda: traj.save(tmp / "bench.npz"), repeat)
-    mapped_total = t_map + t_smooth + t_limit + result.seconds["balance_qp"]
     result.seconds.update({"read": t_read, "map": t_map, "smooth": t_smooth, "limit": t_limit,
-                           "evaluate": max(t_convert - mapped_total, 0.0), "write": t_write,
-                           "convert": t_convert + t_write})
+                           "evaluate": traj.metadata["summary"]["stage_seconds"]["evaluate"], "write": t_write,
+                           "convert": t_read + t_convert + t_write})
     result.fps = {k: result.frames / v if v > 0 else float("inf") for k, v in result.seconds.items()}
     floor = min(kinematic_floor(robot, balanced.configurations) for _ in range(repeat))
     result.floor_seconds = floor

@@ -23,10 +23,10 @@ import numpy as np
 import pinocchio as pin
 
 from ik.robot import Robot
-from ik.solvers import make_solver
+from ik.solvers import damped_solve, make_solver
 from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
 from stabiliser.lipm import LipmController, LipmGains
-from stabiliser.support import polygon_centre, signed_distance, support_polygon
+from stabiliser.support import halfplanes, polygon_centre, support_polygon
 from stabiliser.zmp import finite_difference_motion, multibody_zmp, zmp_constraint
 
 
@@ -118,6 +118,7 @@ class BalanceTracker:
         self.config = Configuration(model, q_start)
         self.polygon = sole_polygon(robot, q_start)
         self.centre = polygon_centre(self.polygon)
+        self._normals, self._offsets = halfplanes(self.polygon)
         self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
                       for fid in robot.sole_frame_ids.values()]
         self.com_height = float(self.config.com[2])
@@ -205,7 +206,8 @@ class BalanceTracker:
             # the velocity actually realised (projection included) decides this frame's ZMP
             v_eff = pin.difference(model, q_now, q) * fps
             zmp_k = multibody_zmp(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            if result.relaxed or signed_distance(zmp_k[None], self.polygon)[0] >= opts.zmp_margin - 1e-3:
+            # inside a convex polygon the distance to the boundary is the smallest half-plane distance
+            if result.relaxed or np.min(self._offsets - self._normals @ zmp_k) >= opts.zmp_margin - 1e-3:
                 break
             offset = v_eff - result.velocity
             guess = v_eff
@@ -262,7 +264,7 @@ def _project_soles(model: pin.Model, config: Configuration, soles: list[FrameTas
     if np.max(np.abs(err)) < 1e-10:
         return config.q
     jac = np.vstack([t.jacobian(config) for t in soles])
-    step = -np.linalg.lstsq(jac, err, rcond=None)[0]
+    step = -damped_solve(jac, err, damping=1e-9)
     q = pin.integrate(model, config.q, step)
     q[robot.idx_q] = np.clip(q[robot.idx_q], robot.lower, robot.upper)
     return q

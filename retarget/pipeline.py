@@ -218,13 +218,19 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     opts.validate()
     started = time.perf_counter()
     rob = robot if isinstance(robot, Robot) else load_robot(robot, urdf=urdf, profile=profile)
+    clock = {"load_robot": time.perf_counter() - started}
+    mark = time.perf_counter()
     targets = map_motion(motion, rob, opts.calibration)
+    clock["map"] = time.perf_counter() - mark
+    mark = time.perf_counter()
     drop = _leading_tpose(motion, targets.reference_frame, opts.calibration)
     fps = motion.fps
     sl = slice(drop, None)
     angles, valid = targets.angles[sl], targets.valid[sl]
     smooth = smooth_offline if opts.smoothing == "offline" else smooth_causal
     smoothed = smooth(angles, fps, valid, model=opts.kalman_model, measurement_std=opts.measurement_std)
+    clock["smooth"] = time.perf_counter() - mark
+    mark = time.perf_counter()
     # lead-in from standing
     standing = rob.joint_positions(rob.q_standing)
     n_lead = int(round(opts.lead_in * fps))
@@ -233,6 +239,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     joint_path = np.vstack([lead, smoothed.positions])
     limits = JointLimits.from_model(rob.lower, rob.upper, rob.velocity_limit, opts.velocity_factor, opts.limit_margin)
     limited = limit(joint_path, fps, limits, zone=opts.limit_zone, start=np.clip(standing, limits.lower, limits.upper))
+    clock["limit"] = time.perf_counter() - mark
+    mark = time.perf_counter()
     base_rot_clip = targets.base_rotation[sl]
     r0 = _standing_base_rotation(rob)
     slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, base_rot_clip[0]])))
@@ -252,7 +260,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
         base_pos = np.vstack([np.tile(rob.q_standing[:3], (n_lead, 1)), targets.base_position[sl]])
         configurations = _kinematic_configurations(rob, limited.positions, base_pos, base_rot)
         polygon, relaxed = sole_polygon(rob, configurations[0]), 0
-    elapsed = time.perf_counter() - started
+    clock["balance" if opts.stabilise else "kinematic"] = time.perf_counter() - mark
+    mark = time.perf_counter()
 
     zmp = trajectory_zmp(rob.model, configurations, fps)
     velocities, _ = finite_difference_motion(rob.model, configurations, fps)
@@ -265,7 +274,10 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     human = fidelity.human_landmarks(motion.slice(drop))
     robot_points = fidelity.robot_landmarks(rob, configurations[n_lead:])
     fid = fidelity.compare(human, robot_points)
+    clock["evaluate"] = time.perf_counter() - mark
+    elapsed = time.perf_counter() - started
     summary = summarise(rob, traj, limited.limited_frames, fid, elapsed, n_lead, relaxed)
+    summary["stage_seconds"] = clock
     summary["warnings"] = targets.warnings
     summary["held_chains"] = targets.held
     summary["stepping"] = targets.stepping

@@ -37,7 +37,7 @@ def support_polygon(sole_corners: list[np.ndarray]) -> np.ndarray:
     return convex_hull(np.concatenate([np.asarray(c)[:, :2] for c in sole_corners]))
 
 
-def _halfplanes(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def halfplanes(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Outward unit normals (K, 2) and offsets (K,) so that inside means normals @ p <= offsets."""
     a = polygon
     b = np.roll(polygon, -1, axis=0)
@@ -57,7 +57,7 @@ def signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     t = np.clip(np.sum(ap * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
     closest = a[None] + t[..., None] * ab[None]
     dist = np.min(np.linalg.norm(pts[:, None, :] - closest, axis=-1), axis=1)
-    normals, offsets = _halfplanes(polygon)
+    normals, offsets = halfplanes(polygon)
     inside = np.all(pts @ normals.T <= offsets + 1e-12, axis=1)
     return np.where(inside, dist, -dist)
 
@@ -68,7 +68,7 @@ def polygon_centre(polygon: np.ndarray) -> np.ndarray:
     Where that point is not unique (two feet side by side make a rectangle), the one nearest the
     vertex centroid is returned.
     """
-    normals, offsets = _halfplanes(polygon)
+    normals, offsets = halfplanes(polygon)
     # maximise r subject to n_i . c + r <= d_i
     a_ub = np.hstack([normals, np.ones((len(normals), 1))])
     res = linprog(c=[0.0, 0.0, -1.0], A_ub=a_ub, b_ub=offsets, bounds=[(None, None)] * 2 + [(0, None)])

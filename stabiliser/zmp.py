@@ -106,7 +106,7 @@ def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.n
     Returns:
         G (K, nv), h (K,).
     """
-    from stabiliser.support import _halfplanes
+    from stabiliser.support import halfplanes
 
     # tau(v) = rnea(q, (v_prev + v) / 2, (v - v_prev) / dt), linearised at v = v_guess
     v_g = v_prev if v_guess is None else v_guess
@@ -123,7 +123,7 @@ def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.n
     to_world[:3, :3] = rot
     to_world[3:, 3:] = rot
     to_world[3:, :3] = skew @ rot
-    normals, offsets = _halfplanes(polygon)
+    normals, offsets = halfplanes(polygon)
     rows = np.zeros((len(normals), 6))
     rows[:, 2] = -(offsets - margin)
     rows[:, 3] = normals[:, 1]

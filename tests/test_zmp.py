@@ -59,9 +59,9 @@ def test_constraint_exact_at_its_linearisation_point(talos):
     g, h = zmp_constraint(m, data, q, v_prev, 0.01, poly, margin=0.02, v_guess=v)
     zmp = multibody_zmp(m, data, q, 0.5 * (v_prev + v), (v - v_prev) / 0.01)
     # g v - h = for each edge (n . p - (d - margin)) * f_z : its sign says inside / outside
-    from stabiliser.support import _halfplanes
+    from stabiliser.support import halfplanes
 
-    normals, offsets = _halfplanes(poly)
+    normals, offsets = halfplanes(poly)
     fz = pin.rnea(m, data, q, 0.5 * (v_prev + v), (v - v_prev) / 0.01)[:6]
     fz = (data.liMi[1].act(pin.Force(fz))).linear[2]
     expected = (normals @ zmp - (offsets - 0.02)) * fz
