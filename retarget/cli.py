@@ -92,6 +92,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lead-in", type=_non_negative_float, default=1.0, help="seconds of blend from standing (1.0)")
     p.add_argument("--velocity-factor", type=_positive_float, default=0.8,
                    help="limiter speed as a fraction of the URDF velocity limit (0.8)")
+    p.add_argument("--gamma", type=_non_negative_float, default=0.5, help="ZMP P-control gain, 1/s (0.5)")
+    p.add_argument("--k-xi", type=_non_negative_float, default=4.0, help="capture-point feedback gain, 1/s (4.0)")
+    p.add_argument("--variable-height", action="store_true",
+                   help="LIPM with w2 = (z_com'' + g) / (z_com - z_zmp) instead of g / z_c")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_input_options(p)
@@ -170,7 +174,8 @@ CAPTURE_SUFFIXES = (".bvh", ".mvnx", ".csv", ".npz")
 
 def _convert_options(args: argparse.Namespace) -> dict[str, Any]:
     return dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
-                smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor)
+                smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor,
+                gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:

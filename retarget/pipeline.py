@@ -142,9 +142,10 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
         angles[:, chain.joints] = q
         ok = motion.valid[:, motion.index(spec.parent_segment)] & motion.valid[:, motion.index(spec.child_segment)]
         valid[:, chain.joints] = ok[:, None]
+    joints_of = {spec.name: spec.joints for spec in robot.profile.chains}
     for name, reason in held.items():
         if not reason.startswith("stepping"):
-            warnings.append(f"chain {name} held at the standing posture: {reason}")
+            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
     # base references: pelvis rotation relative to the calibration frame; scaled pelvis path
     if "pelvis" in anat and not feet.stepping:
         rel = anat["pelvis"] @ anat["pelvis"][ref].T
