@@ -60,7 +60,7 @@ class BalanceOptions:
     velocity_margin: float = 0.95
     base_weight: float = 1.0
     zmp_margin: float = 0.025
-    zmp_iterations: int = 4
+    zmp_iterations: int = 8
     sole_projection: bool = True
 
 
@@ -139,6 +139,7 @@ class BalanceTracker:
         self.history = [q0.copy()]          # the last three configurations
         self.com_history = [self.config.com.copy()]
         self.relaxed_frames = 0
+        self.margin_shortfalls = 0      # frames whose ZMP margin the sequential QP could not reach
 
     @property
     def q(self) -> np.ndarray:
@@ -190,9 +191,11 @@ class BalanceTracker:
         use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
         q_now = config.q.copy()
         guess, offset = None, np.zeros(model.nv)
+        margin = opts.zmp_margin
+        best = None                      # (actual margin, q, result) of the best iterate
         for _ in range(opts.zmp_iterations if use_zmp else 1):
             if use_zmp:
-                g, h = zmp_constraint(model, self._dyn, q_now, v_prev, dt, self.polygon, opts.zmp_margin, guess)
+                g, h = zmp_constraint(model, self._dyn, q_now, v_prev, dt, self.polygon, margin, guess)
                 result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3, g=g,
                                            h=h - g @ offset)
             else:
@@ -203,14 +206,24 @@ class BalanceTracker:
                 q = _project_soles(model, config, self.soles, robot)
             if not use_zmp:
                 break
-            # the velocity actually realised (projection included) decides this frame's ZMP
+            # the velocity actually realised (projection included) decides this frame's ZMP;
+            # inside a convex polygon the distance to the boundary is the smallest half-plane distance
             v_eff = pin.difference(model, q_now, q) * fps
             zmp_k = multibody_zmp(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            # inside a convex polygon the distance to the boundary is the smallest half-plane distance
-            if result.relaxed or np.min(self._offsets - self._normals @ zmp_k) >= opts.zmp_margin - 1e-3:
+            actual = float(np.min(self._offsets - self._normals @ zmp_k))
+            if best is None or actual > best[0]:
+                best = (actual, q, result)
+            if result.relaxed or actual >= opts.zmp_margin - 1e-3:
                 break
+            # sequential QP: re-linearise about what was realised, and tighten the margin by what
+            # the linearisation missed (fast motion makes the velocity terms strongly nonlinear)
             offset = v_eff - result.velocity
-            guess = v_eff
+            guess = 0.5 * (v_eff + (guess if guess is not None else v_prev))
+            margin = min(margin + (opts.zmp_margin - actual), 0.5 * float(np.max(self._offsets)))
+        if use_zmp and best is not None:
+            actual, q, result = best
+            if actual < opts.zmp_margin - 1e-3:
+                self.margin_shortfalls += 1
         self.relaxed_frames += int(result.relaxed)
         config.update(q)
         hist.append(q.copy())

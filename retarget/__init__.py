@@ -27,6 +27,8 @@ _LAZY = {
     "load_motion": "retarget.readers",
     "Trajectory": "retarget.trajectory",
     "load_trajectory": "retarget.trajectory",
+    "preview": "viz.viewer",
+    "write_report": "viz.report",
 }
 
 __all__ = ["InputError", "OptionError", "ProfileError", "RetargetError", *_LAZY]

@@ -103,9 +103,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("robots", help="list the bundled robots", description="List the bundled robot profiles.")
 
     import exporters.cli
+    import viz.cli
 
     p = sub.add_parser("export", help=exporters.cli.HELP, description=exporters.cli.DESCRIPTION)
     exporters.cli.add_arguments(p)
+    for name, (help_text, description, add, _run) in viz.cli.COMMANDS.items():
+        add(sub.add_parser(name, help=help_text, description=description))
 
     p = sub.add_parser("bench", help="time every stage against the kinematic floor",
                        description="Benchmark the conversion stage by stage on one clip, in one run: frames per "
@@ -331,6 +334,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _viz(name: str):
+    def run(args: argparse.Namespace) -> int:
+        import viz.cli
+
+        return viz.cli.COMMANDS[name][3](args)
+
+    return run
+
+
 def _export(args: argparse.Namespace) -> int:
     import exporters.cli
 
@@ -341,7 +353,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers = {"inspect": cmd_inspect, "convert": cmd_convert, "robots": cmd_robots, "bench": cmd_bench,
-                "stream": cmd_stream, "replay": cmd_replay, "export": _export}
+                "stream": cmd_stream, "replay": cmd_replay, "export": _export, "preview": _viz("preview"),
+                "report": _viz("report")}
     try:
         return handlers[args.command](args)
     except RetargetError as exc:

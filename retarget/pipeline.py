@@ -51,6 +51,8 @@ class ConvertOptions:
         velocity_factor: limiter speed = this x URDF velocity limit.
         limit_zone: limiter deceleration zone, rad.  limit_margin: rad inside the URDF limits.
         lead_in: seconds of blend from the standing configuration into the first captured posture.
+        lead_out: seconds the last captured posture is held at the end, so the robot comes to rest
+            (a trajectory that stops mid-motion cannot be played to its end balanced).
         gamma, k_xi: stabiliser gains (1/s); variable_height: LIPM with variable CoM height.
     """
 
@@ -64,6 +66,7 @@ class ConvertOptions:
     limit_zone: float = DEFAULT_ZONE
     limit_margin: float = DEFAULT_MARGIN
     lead_in: float = 1.0
+    lead_out: float = 0.5
     gamma: float = 0.5
     k_xi: float = 4.0
     variable_height: bool = False
@@ -77,6 +80,8 @@ class ConvertOptions:
             raise OptionError(f"unknown Kalman model {self.kalman_model!r} (use cv or ca)")
         if not self.lead_in >= 0:
             raise OptionError(f"lead-in must be >= 0 s, got {self.lead_in}")
+        if not self.lead_out >= 0:
+            raise OptionError(f"lead-out must be >= 0 s, got {self.lead_out}")
         if not self.measurement_std > 0:
             raise OptionError(f"measurement noise must be > 0, got {self.measurement_std}")
         if not 0 < self.velocity_factor <= 1:
@@ -237,7 +242,9 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     n_lead = int(round(opts.lead_in * fps))
     s = _smoothstep(n_lead)[:, None]
     lead = standing + s * (smoothed.positions[0] - standing)
-    joint_path = np.vstack([lead, smoothed.positions])
+    n_out = int(round(opts.lead_out * fps))
+    hold = np.tile(smoothed.positions[-1], (n_out, 1))
+    joint_path = np.vstack([lead, smoothed.positions, hold])
     limits = JointLimits.from_model(rob.lower, rob.upper, rob.velocity_limit, opts.velocity_factor, opts.limit_margin)
     limited = limit(joint_path, fps, limits, zone=opts.limit_zone, start=np.clip(standing, limits.lower, limits.upper))
     clock["limit"] = time.perf_counter() - mark
@@ -245,7 +252,7 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     base_rot_clip = targets.base_rotation[sl]
     r0 = _standing_base_rotation(rob)
     slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, base_rot_clip[0]])))
-    base_rot = np.concatenate([slerp(s[:, 0]).as_matrix(), base_rot_clip]) if n_lead else base_rot_clip
+    base_rot = np.concatenate([slerp(s[:, 0]).as_matrix(), base_rot_clip, np.tile(base_rot_clip[-1], (n_out, 1, 1))])
     n_total = joint_path.shape[0]
     if progress:
         progress("map", 1, 1)
@@ -258,7 +265,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
         configurations = result.configurations
         polygon, relaxed = result.support_polygon, result.relaxed_frames
     else:
-        base_pos = np.vstack([np.tile(rob.q_standing[:3], (n_lead, 1)), targets.base_position[sl]])
+        base_pos = np.vstack([np.tile(rob.q_standing[:3], (n_lead, 1)), targets.base_position[sl],
+                              np.tile(targets.base_position[-1], (n_out, 1))])
         configurations = _kinematic_configurations(rob, limited.positions, base_pos, base_rot)
         polygon, relaxed = sole_polygon(rob, configurations[0]), 0
     clock["balance" if opts.stabilise else "kinematic"] = time.perf_counter() - mark
@@ -273,7 +281,7 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
         base_orientation=configurations[:, 3:7].copy(), joint_positions=rob.joint_positions(configurations).copy(),
         joint_velocities=velocities[:, rob.idx_v].copy(), com=com, zmp=zmp, support_polygon=polygon, metadata={})
     human = fidelity.human_landmarks(motion.slice(drop))
-    robot_points = fidelity.robot_landmarks(rob, configurations[n_lead:])
+    robot_points = fidelity.robot_landmarks(rob, configurations[n_lead:n_lead + len(smoothed.positions)])
     fid = fidelity.compare(human, robot_points)
     clock["evaluate"] = time.perf_counter() - mark
     elapsed = time.perf_counter() - started
@@ -285,7 +293,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     summary["dropped_leading_frames"] = drop
     traj.metadata = {
         "source": motion.source, "tool": "humanoid-retarget", "tool_version": __version__,
-        "options": asdict(opts), "lead_in_frames": n_lead, "calibration_frame": targets.reference_frame,
+        "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
+        "calibration_frame": targets.reference_frame,
         "summary": summary,
     }
     return traj

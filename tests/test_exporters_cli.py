@@ -61,7 +61,7 @@ def test_export_talos_sample(talos_npz, tmp_path, fmt, capsys):
     out = tmp_path / f"out_{fmt}"
     assert cli.main([str(talos_npz), "--format", fmt, "-o", str(out)]) == 0
     stdout = capsys.readouterr().out
-    assert f"wrote       {out}" in stdout and "talos (32 joints)" in stdout and "210 at 30 fps" in stdout
+    assert f"wrote       {out}" in stdout and "talos (32 joints)" in stdout and "225 at 30 fps" in stdout
     check_round_trip(converted(SAMPLE, "talos")[1], out, fmt)
 
 

@@ -58,8 +58,9 @@ def test_stream_keeps_invariants_and_follows_file_conversion(robot):
     traj = retarget.convert(motion, robot)
     arms = session.robot.joints_of(session.robot.profile.groups["arms"])
     streamed = np.array([c.joint_positions for c in commands])[:, arms]
-    # same frames at the end of the clip (file conversion adds its lead-in before the clip)
-    diff = np.degrees(np.abs(streamed[-60:] - traj.joint_positions[-60:, arms]))
+    # the clip's last 60 frames (file conversion adds a lead-in before the clip and a lead-out after)
+    end = traj.metadata["lead_in_frames"] + motion.n_frames
+    diff = np.degrees(np.abs(streamed[-60:] - traj.joint_positions[end - 60:end, arms]))
     assert diff.mean() < 5.0
 
 
