@@ -71,7 +71,8 @@ class BalancedMotion:
     Attributes:
         configurations: (N, nq); velocities: (N, nv) (finite differences of the configurations).
         com: (N, 3) m; zmp_reference: (N, 2) m; support_polygon: (K, 2) m; centre: (2,) m.
-        relaxed_frames: frames at which the QP had to relax the CoM task.
+        relaxed_frames: frames at which the QP had to relax the CoM task (or more).
+        margin_shortfalls: frames whose ZMP the sequential QP could not bring inside the margin.
     """
 
     configurations: np.ndarray
@@ -81,6 +82,7 @@ class BalancedMotion:
     support_polygon: np.ndarray
     centre: np.ndarray
     relaxed_frames: int = 0
+    margin_shortfalls: int = 0
 
 
 def sole_polygon(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -268,7 +270,8 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
         if progress is not None:
             progress(k + 2)
     v_all, _ = finite_difference_motion(robot.model, qs, fps)
-    return BalancedMotion(qs, v_all, coms, zmp_ref, tracker.polygon, tracker.centre, tracker.relaxed_frames)
+    return BalancedMotion(qs, v_all, coms, zmp_ref, tracker.polygon, tracker.centre, tracker.relaxed_frames,
+                          tracker.margin_shortfalls)
 
 
 def _project_soles(model: pin.Model, config: Configuration, soles: list[FrameTask], robot: Robot) -> np.ndarray:

@@ -264,11 +264,12 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
                        progress=cb)
         configurations = result.configurations
         polygon, relaxed = result.support_polygon, result.relaxed_frames
+        shortfalls = result.margin_shortfalls
     else:
         base_pos = np.vstack([np.tile(rob.q_standing[:3], (n_lead, 1)), targets.base_position[sl],
                               np.tile(targets.base_position[-1], (n_out, 1))])
         configurations = _kinematic_configurations(rob, limited.positions, base_pos, base_rot)
-        polygon, relaxed = sole_polygon(rob, configurations[0]), 0
+        polygon, relaxed, shortfalls = sole_polygon(rob, configurations[0]), 0, 0
     clock["balance" if opts.stabilise else "kinematic"] = time.perf_counter() - mark
     mark = time.perf_counter()
 
@@ -287,6 +288,7 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     elapsed = time.perf_counter() - started
     summary = summarise(rob, traj, limited.limited_frames, fid, elapsed, n_lead, relaxed)
     summary["stage_seconds"] = clock
+    summary["zmp_margin_shortfall_frames"] = shortfalls
     summary["warnings"] = targets.warnings
     summary["held_chains"] = targets.held
     summary["stepping"] = targets.stepping

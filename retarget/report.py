@@ -23,7 +23,9 @@ def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
         f"{'' if s['zmp_inside_all_frames'] else ': not on every frame'}); distance from centre mean "
         f"{s['zmp_centre_distance_mean_mm']:.1f} mm, max {s['zmp_centre_distance_max_mm']:.1f} mm",
         f"limits      {s['position_limit_violations']} position and {s['velocity_limit_violations']} velocity violations;"
-        f" limiter active on {len(s['limiter_frames'])} joints; QP relaxed on {s['qp_relaxed_frames']} frames",
+        f" limiter active on {len(s['limiter_frames'])} joints; QP relaxed on {s['qp_relaxed_frames']} frames"
+        + (f", ZMP margin not reached on {s['zmp_margin_shortfall_frames']} frames"
+           if s.get("zmp_margin_shortfall_frames") else ""),
         f"fidelity    arm mean {fid['arm']['mean']:.1f} deg (p95 {fid['arm']['p95']:.1f}); overall mean "
         f"{fid['overall']['mean']:.1f} deg (p95 {fid['overall']['p95']:.1f})",
     ]
