@@ -92,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lead-in", type=_non_negative_float, default=1.0, help="seconds of blend from standing (1.0)")
     p.add_argument("--velocity-factor", type=_positive_float, default=0.8,
                    help="limiter speed as a fraction of the URDF velocity limit (0.8)")
+    p.add_argument("--output-fps", type=_positive_float, default=None,
+                   help="trajectory rate, Hz (default: the capture's; the capture is resampled first)")
     p.add_argument("--gamma", type=_non_negative_float, default=0.5, help="ZMP P-control gain, 1/s (0.5)")
     p.add_argument("--k-xi", type=_non_negative_float, default=4.0, help="capture-point feedback gain, 1/s (4.0)")
     p.add_argument("--variable-height", action="store_true",
@@ -178,7 +180,7 @@ CAPTURE_SUFFIXES = (".bvh", ".mvnx", ".csv", ".npz")
 def _convert_options(args: argparse.Namespace) -> dict[str, Any]:
     return dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
                 smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor,
-                gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height)
+                gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height, output_fps=args.output_fps)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:

@@ -181,3 +181,29 @@ class HumanMotion:
             self.fps, self.segments, self.positions[sl].copy(), self.orientations[sl].copy(),
             self.valid[sl].copy(), self.source, dict(self.info),
         )
+
+
+def resample(motion: HumanMotion, fps: float) -> HumanMotion:
+    """The motion sampled at another constant rate (positions linearly, orientations by slerp).
+
+    A resampled frame is valid where both source frames around it are. The clip keeps its duration
+    (the last output frame is at or before the last source frame).
+    """
+    from scipy.spatial.transform import Slerp
+
+    if not np.isfinite(fps) or fps <= 0:
+        raise InputError(motion.source, None, f"resampling rate must be positive, got {fps}")
+    if abs(fps - motion.fps) < 1e-9 * fps or motion.n_frames < 2:
+        return motion
+    t_in = motion.times
+    t_out = np.arange(int(np.floor(motion.duration * fps + 1e-9)) + 1) / fps
+    idx = np.clip(np.searchsorted(t_in, t_out, side="right") - 1, 0, motion.n_frames - 2)
+    w = ((t_out - t_in[idx]) / (t_in[idx + 1] - t_in[idx]))[:, None, None]
+    positions = (1.0 - w) * motion.positions[idx] + w * motion.positions[idx + 1]
+    orientations = np.empty((len(t_out), len(motion.segments), 4))
+    for s in range(len(motion.segments)):
+        orientations[:, s] = Slerp(t_in, Rotation.from_quat(motion.orientations[:, s]))(t_out).as_quat()
+    exact = w[:, 0, 0] < 1e-12
+    valid = motion.valid[idx] & (motion.valid[idx + 1] | exact[:, None])
+    info = dict(motion.info, resampled_from_fps=motion.fps)
+    return HumanMotion(float(fps), motion.segments, positions, orientations, valid, motion.source, info)

@@ -23,7 +23,7 @@ from retarget.calibration import anatomical_rotations, find_tpose_frame, resolve
 from retarget.errors import OptionError
 from retarget.limiter import DEFAULT_MARGIN, DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, limit
 from retarget.mapping import chain_models, decompose
-from retarget.motion import HumanMotion
+from retarget.motion import HumanMotion, resample
 from retarget.smoothing import DEFAULT_MEASUREMENT_STD, smooth_causal, smooth_offline
 from retarget.stepping import foot_motion
 from retarget.trajectory import Trajectory
@@ -51,6 +51,10 @@ class ConvertOptions:
         velocity_factor: limiter speed = this x URDF velocity limit.
         limit_zone: limiter deceleration zone, rad.  limit_margin: rad inside the URDF limits.
         lead_in: seconds of blend from the standing configuration into the first captured posture.
+        output_fps: the trajectory's rate (default: the capture's). The capture is resampled first
+            (positions linearly, orientations by slerp), so every stage runs at this rate; robot
+            controllers usually want 100 Hz or more, and fast motion captured at 30 fps is tracked
+            and balanced more accurately at a higher rate.
         lead_out: seconds the last captured posture is held at the end, so the robot comes to rest
             (a trajectory that stops mid-motion cannot be played to its end balanced).
         gamma, k_xi: stabiliser gains (1/s); variable_height: LIPM with variable CoM height.
@@ -67,6 +71,7 @@ class ConvertOptions:
     limit_margin: float = DEFAULT_MARGIN
     lead_in: float = 1.0
     lead_out: float = 0.5
+    output_fps: float | None = None
     gamma: float = 0.5
     k_xi: float = 4.0
     variable_height: bool = False
@@ -80,6 +85,8 @@ class ConvertOptions:
             raise OptionError(f"unknown Kalman model {self.kalman_model!r} (use cv or ca)")
         if not self.lead_in >= 0:
             raise OptionError(f"lead-in must be >= 0 s, got {self.lead_in}")
+        if self.output_fps is not None and not (np.isfinite(self.output_fps) and 1.0 <= self.output_fps <= 2000.0):
+            raise OptionError(f"output fps must be between 1 and 2000, got {self.output_fps}")
         if not self.lead_out >= 0:
             raise OptionError(f"lead-out must be >= 0 s, got {self.lead_out}")
         if not self.measurement_std > 0:
@@ -224,6 +231,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     opts.validate()
     started = time.perf_counter()
     rob = robot if isinstance(robot, Robot) else load_robot(robot, urdf=urdf, profile=profile)
+    if opts.output_fps is not None:
+        motion = resample(motion, opts.output_fps)
     clock = {"load_robot": time.perf_counter() - started}
     mark = time.perf_counter()
     targets = map_motion(motion, rob, opts.calibration)

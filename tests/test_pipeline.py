@@ -112,3 +112,22 @@ def test_impossible_options():
         convert(motion, "talos", velocity_factor=3.0)
     with pytest.raises(OptionError):
         convert(motion, "talos", no_such_option=1)
+
+
+def test_output_fps_resamples_the_capture():
+    import retarget
+    from retarget.motion import resample
+
+    clip = next((c for c in CLIPS if c.name == "dataset-2_raise-up-right-hand_normal_001.bvh"), None)
+    if clip is None:
+        pytest.skip(f"test data not found: {clip}")
+    motion = retarget.load_motion(clip)
+    fast = resample(motion, 120.0)
+    assert fast.fps == 120.0 and abs(fast.duration - motion.duration) < 1.0 / 120.0
+    assert np.allclose(fast.positions[::4], motion.positions[: len(fast.positions[::4])], atol=1e-9)
+    traj = convert(motion, "talos", output_fps=120.0)
+    s = traj.metadata["summary"]
+    assert traj.fps == 120.0 and s["zmp_margin_min_mm"] >= 20.0 and s["sole_drift_mm"] <= 0.5
+    assert s["position_limit_violations"] == 0 and s["velocity_limit_violations"] == 0
+    with pytest.raises(OptionError):
+        convert(motion, "talos", output_fps=0.0)
