@@ -64,7 +64,7 @@ class RobotProfile:
     chains: list[ChainSpec]
     landmarks: dict[str, str]
     source: str = ""
-    extra: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)   # the profile's ``physics`` section (physics check options)
 
 
 def _resolve_urdf(spec: str, profile_dir: Path) -> Path:
@@ -120,6 +120,7 @@ def load_profile(path: str | Path, urdf: str | Path | None = None) -> RobotProfi
         standing={k: float(v) for k, v in (raw.get("standing") or {}).items()},
         groups={k: list(v or []) for k, v in (raw.get("groups") or {}).items()},
         chains=chains, landmarks=dict(raw.get("landmarks") or {}), source=str(path),
+        extra=dict(raw.get("physics") or {}),
     )
 
 

@@ -111,6 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
     exporters.cli.add_arguments(p)
     for name, (help_text, description, add, _run) in viz.cli.COMMANDS.items():
         add(sub.add_parser(name, help=help_text, description=description))
+    import physics.cli
+
+    p = sub.add_parser("simulate", help="play a trajectory on a simulated robot (MuJoCo) and judge it",
+                       description="Play a trajectory in MuJoCo at 1 kHz (free base, sole contact boxes, PD + "
+                       "inverse-dynamics feed-forward) and report whether the robot stands: fall, foot slip, "
+                       "centre-of-pressure margin, tracking error, torque use. Exit 0: stood; 1: fell or slipped.")
+    physics.cli.add_arguments(p)
 
     p = sub.add_parser("bench", help="time every stage against the kinematic floor",
                        description="Benchmark the conversion stage by stage on one clip, in one run: frames per "
@@ -345,6 +352,12 @@ def _viz(name: str):
     return run
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    import physics.cli
+
+    return physics.cli.run(args)
+
+
 def _export(args: argparse.Namespace) -> int:
     import exporters.cli
 
@@ -356,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     handlers = {"inspect": cmd_inspect, "convert": cmd_convert, "robots": cmd_robots, "bench": cmd_bench,
                 "stream": cmd_stream, "replay": cmd_replay, "export": _export, "preview": _viz("preview"),
-                "report": _viz("report")}
+                "report": _viz("report"), "simulate": _simulate}
     try:
         return handlers[args.command](args)
     except RetargetError as exc:

@@ -72,3 +72,10 @@ landmarks:
   right_hip: leg_right_1_joint
   right_knee: leg_right_4_joint
   right_ankle: leg_right_5_joint
+
+# Physics check (retarget simulate). talos_reduced.urdf gives the shoulder abduction joints
+# (arm_*_2_joint) 22.3 N m, while PAL's own full model and the MuJoCo Menagerie TALOS give 100 N m;
+# holding an arm out sideways takes about 85 N m, so the reduced file's figure cannot be the motor's.
+# The simulation takes its joint torque limits from the full model (--effort-from overrides).
+physics:
+  effort_from: example-robot-data:talos_data/robots/talos_full_v2.urdf
