@@ -27,7 +27,15 @@ from ik.solvers import damped_solve, make_solver
 from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
-from stabiliser.zmp import finite_difference_motion, multibody_zmp, zmp_constraint
+from stabiliser.zmp import (
+    contact_wrench,
+    finite_difference_motion,
+    friction_rows,
+    linearised_wrench,
+    multibody_zmp,
+    zmp_from_wrench,
+    zmp_rows,
+)
 
 
 @dataclass
@@ -46,6 +54,10 @@ class BalanceOptions:
             inside their limits) puts the soles back on their placements, removing the
             second-order drift of the velocity integration.
         base_weight: QP weight of the base angular velocity in the imitation objective.
+        friction: sole-floor friction coefficient the QP assumes (0 disables the constraint): the
+            ground wrench's tangential force stays in the friction pyramid and its vertical moment
+            about the polygon centre below ``friction x r x f_z`` (r: half the distance between the
+            soles), so the feet can hold the motion without sliding or twisting.
         zmp_margin: the QP keeps the multibody ZMP this far (m) inside the support polygon as a hard
             constraint, linearised per frame (``stabiliser.zmp.zmp_constraint``); 0 disables it.
             The pinv solver has no such constraint (it is the paper's reference form).
@@ -61,6 +73,7 @@ class BalanceOptions:
     base_weight: float = 1.0
     zmp_margin: float = 0.025
     zmp_iterations: int = 8
+    friction: float = 0.7
     sole_projection: bool = True
 
 
@@ -121,6 +134,9 @@ class BalanceTracker:
         self.polygon = sole_polygon(robot, q_start)
         self.centre = polygon_centre(self.polygon)
         self._normals, self._offsets = halfplanes(self.polygon)
+        sole_xy = [self.config.frame_placement(fid).translation[:2] for fid in robot.sole_frame_ids.values()]
+        self.yaw_radius = 0.5 * float(np.linalg.norm(sole_xy[0] - sole_xy[1]))
+        self._friction_rows = friction_rows(self.centre, opts.friction, self.yaw_radius) if opts.friction > 0 else None
         self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
                       for fid in robot.sole_frame_ids.values()]
         self.com_height = float(self.config.com[2])
@@ -194,12 +210,18 @@ class BalanceTracker:
         q_now = config.q.copy()
         guess, offset = None, np.zeros(model.nv)
         margin = opts.zmp_margin
-        best = None                      # (actual margin, q, result) of the best iterate
+        fr = self._friction_rows
+        best = None                      # (score, q, result) of the best iterate
         for _ in range(opts.zmp_iterations if use_zmp else 1):
             if use_zmp:
-                g, h = zmp_constraint(model, self._dyn, q_now, v_prev, dt, self.polygon, margin, guess)
-                result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3, g=g,
-                                           h=h - g @ offset)
+                w_lin, w0 = linearised_wrench(model, self._dyn, q_now, v_prev, dt, guess)
+                rows = zmp_rows(self.polygon, margin)
+                g, h = rows @ w_lin, -rows @ w0 - rows @ w_lin @ offset
+                g2 = h2 = None
+                if fr is not None:
+                    g2, h2 = fr @ w_lin, -fr @ w0 - fr @ w_lin @ offset
+                result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3, g=g, h=h,
+                                           g2=g2, h2=h2)
             else:
                 result = self.solver.solve(a, b, v_sec, lower, upper, weights=self.weights, com_rows=3)
             q = pin.integrate(model, q_now, result.velocity * dt)
@@ -208,22 +230,25 @@ class BalanceTracker:
                 q = _project_soles(model, config, self.soles, robot)
             if not use_zmp:
                 break
-            # the velocity actually realised (projection included) decides this frame's ZMP;
+            # the velocity actually realised (projection included) decides this frame's wrench;
             # inside a convex polygon the distance to the boundary is the smallest half-plane distance
             v_eff = pin.difference(model, q_now, q) * fps
-            zmp_k = multibody_zmp(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            actual = float(np.min(self._offsets - self._normals @ zmp_k))
-            if best is None or actual > best[0]:
-                best = (actual, q, result)
-            if result.relaxed or actual >= opts.zmp_margin - 1e-3:
+            wrench = contact_wrench(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
+            actual = float(np.min(self._offsets - self._normals @ zmp_from_wrench(wrench)))
+            slide = float(np.max(fr @ wrench) / max(wrench[2], 1e-6)) if fr is not None else 0.0
+            score = (max(opts.zmp_margin - actual, 0.0), max(slide, 0.0))
+            if best is None or score < best[0]:
+                best = (score, q, result, actual)
+            if result.relaxed or (actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3):
                 break
             # sequential QP: re-linearise about what was realised, and tighten the margin by what
             # the linearisation missed (fast motion makes the velocity terms strongly nonlinear)
             offset = v_eff - result.velocity
             guess = 0.5 * (v_eff + (guess if guess is not None else v_prev))
-            margin = min(margin + (opts.zmp_margin - actual), 0.5 * float(np.max(self._offsets)))
+            if actual < opts.zmp_margin:
+                margin = min(margin + (opts.zmp_margin - actual), 0.5 * float(np.max(self._offsets)))
         if use_zmp and best is not None:
-            actual, q, result = best
+            _, q, result, actual = best
             if actual < opts.zmp_margin - 1e-3:
                 self.margin_shortfalls += 1
         self.relaxed_frames += int(result.relaxed)

@@ -17,7 +17,8 @@ Solvers:
 * :class:`QPSolver` (``"qp"``, proxsuite): ``min 1/2 ||W (v - v_sec)||^2 + 1/2 eps ||v||^2`` subject
   to ``A v = b`` and the bounds, so limits hold by construction. If the primary task cannot be met
   inside the bounds, the CoM rows move into the objective with a large weight (the soles stay
-  equality constraints), then the ZMP constraint is dropped, then the soles become soft too; any
+  equality constraints), then the friction constraint is dropped, then the ZMP constraint, then the
+  soles become soft too; any
   such step is flagged ``relaxed`` and counted in the summary.
 """
 
@@ -107,8 +108,9 @@ class QPSolver:
 
     def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
-              h: np.ndarray | None = None) -> SolverResult:
-        """Solve; ``g v <= h`` are extra hard inequalities (the ZMP constraint), dropped only as a last resort."""
+              h: np.ndarray | None = None, g2: np.ndarray | None = None, h2: np.ndarray | None = None) -> SolverResult:
+        """Solve; ``g v <= h`` (the ZMP constraint) and ``g2 v <= h2`` (friction) are extra hard
+        inequalities; when the problem is infeasible, friction goes before the ZMP constraint."""
         n = a.shape[1]
         w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
         hess = np.diag(w + self.regularisation)
@@ -118,26 +120,34 @@ class QPSolver:
         hi = np.where(np.isfinite(upper), upper, big)
         # fast path: the equality-constrained optimum (one small factorisation) is the QP's
         # solution whenever it already satisfies the bounds and the inequalities
+        g_all, h_all = g, h
+        if g2 is not None:
+            g_all = g2 if g is None else np.vstack([g, g2])
+            h_all = h2 if h is None else np.concatenate([h, h2])
         v = self._equality_optimum(w + self.regularisation, v_sec * w / (w + self.regularisation), a, b)
         if (v is not None and np.all(v >= lo) and np.all(v <= hi)
-                and (g is None or np.all(g @ v <= h))):
+                and (g_all is None or np.all(g_all @ v <= h_all))):
             self._warm = v
             return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
-        # (rows of A made soft, keep g v <= h): all hard; CoM soft; CoM soft without the ZMP
-        # constraint; everything soft (the soles too) as the last resort.
+        # (rows of A made soft, inequalities kept): all hard; CoM soft; CoM soft without friction;
+        # CoM soft without the ZMP constraint; everything soft (the soles too) as the last resort.
         m = a.shape[0]
-        attempts = [(0, True), (com_rows, True), (com_rows, False), (m, False)]
-        if g is None:
-            attempts = [(0, False), (com_rows, False), (m, False)]
-        for soft, with_g in attempts:
-            v = self._qp(hess, grad, a, b, lo, hi, g if with_g else None, h if with_g else None, soft)
+        attempts = [(0, g_all, h_all), (com_rows, g_all, h_all)]
+        if g2 is not None and g is not None:
+            attempts.append((com_rows, g, h))
+        if g_all is not None:
+            attempts.append((com_rows, None, None))
+        attempts.append((m, None, None))
+        for soft, gi, hi_ in attempts:
+            v = self._qp(hess, grad, a, b, lo, hi, gi, hi_, soft)
             if v is None:
                 continue
             residual = float(np.linalg.norm(a @ v - b))
             if soft < m and float(np.linalg.norm(a[soft:] @ v - b[soft:])) > 1e-6:
                 continue
             self._warm = v
-            return SolverResult(np.clip(v, lo, hi), soft > 0 or (g is not None and not with_g), residual)
+            dropped = g_all is not None and (gi is None or len(gi) < len(g_all))
+            return SolverResult(np.clip(v, lo, hi), soft > 0 or dropped, residual)
         self._warm = None
         return SolverResult(np.clip(v_sec, lo, hi), True, float(np.linalg.norm(a @ v_sec - b)))
 

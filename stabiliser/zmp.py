@@ -87,28 +87,19 @@ def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_g
                      for k in range(len(configurations))])
 
 
-def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
-                   polygon: np.ndarray, margin: float, v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Linear constraint ``G v <= h`` keeping the multibody ZMP of frame k ``margin`` inside the polygon.
+def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
+                      v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The ground wrench of frame k as an affine function of the velocity chosen there: ``W v + w0``.
 
     The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central
     velocity ``(v_prev + v) / 2`` and acceleration ``(v - v_prev) / dt`` (the differences the
     reported ZMP uses, :func:`finite_difference_motion`); the base rows of RNEA are linearised in
     ``v`` about ``v_guess`` (default ``v_prev``; mass matrix and RNEA velocity derivatives), then
-    moved to the world origin. Re-linearising about the solution (sequential QP) makes it exact. For each polygon edge with outward normal n and
-    offset d, ``n . p_zmp <= d - margin`` is ``n_y n_x^w - n_x n_y^w - (d - margin) f_z <= 0``, linear
-    in the wrench (ground at z = 0, f_z > 0).
-
-    Args:
-        polygon: (K, 2) support polygon, counter-clockwise, world, m.
-        margin: required distance from the boundary, m.
+    moved to the world origin. Re-linearising about the solution (sequential QP) makes it exact.
 
     Returns:
-        G (K, nv), h (K,).
+        W (6, nv), w0 (6,): wrench [f, n] at the world origin, world frame (N, N m).
     """
-    from stabiliser.support import halfplanes
-
-    # tau(v) = rnea(q, (v_prev + v) / 2, (v - v_prev) / dt), linearised at v = v_guess
     v_g = v_prev if v_guess is None else v_guess
     v_c = 0.5 * (v_prev + v_g)
     a_g = (v_g - v_prev) / dt
@@ -123,12 +114,63 @@ def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.n
     to_world[:3, :3] = rot
     to_world[3:, 3:] = rot
     to_world[3:, :3] = skew @ rot
+    w = to_world @ slope
+    return w, to_world @ (tau_g - slope @ v_g)
+
+
+def zmp_rows(polygon: np.ndarray, margin: float) -> np.ndarray:
+    """Rows R (K, 6) with ``R w <= 0`` iff the ZMP of wrench w is ``margin`` inside the polygon.
+
+    For each polygon edge with outward normal n and offset d, ``n . p_zmp <= d - margin`` is
+    ``n_y n_x - n_x n_y - (d - margin) f_z <= 0`` in the wrench (ground at z = 0, f_z > 0).
+    """
+    from stabiliser.support import halfplanes
+
     normals, offsets = halfplanes(polygon)
     rows = np.zeros((len(normals), 6))
     rows[:, 2] = -(offsets - margin)
     rows[:, 3] = normals[:, 1]
     rows[:, 4] = -normals[:, 0]
-    rw = rows @ to_world
-    g = rw @ slope
-    h = -rw @ (tau_g - slope @ v_g)
-    return g, h
+    return rows
+
+
+def friction_rows(centre: np.ndarray, friction: float, yaw_radius: float) -> np.ndarray:
+    """Rows R (6, 6) with ``R w <= 0`` iff the wrench's tangential force and its vertical moment about
+    the polygon centre stay inside a friction pyramid: ``|f_x|, |f_y| <= mu f_z / sqrt(2)`` and
+    ``|n_z - (c x f)_z| <= mu r f_z``.
+
+    Args:
+        centre: (2,) point the vertical moment is taken about (the polygon centre), m.
+        friction: mu, the sole-floor friction coefficient assumed.
+        yaw_radius: r (m): the lever the feet resist a twist with (half the distance between the
+            sole centres for two feet).
+    """
+    cx, cy = centre
+    mu_t = friction / np.sqrt(2.0)
+    rows = np.zeros((6, 6))
+    rows[0, [0, 2]] = [1.0, -mu_t]
+    rows[1, [0, 2]] = [-1.0, -mu_t]
+    rows[2, [1, 2]] = [1.0, -mu_t]
+    rows[3, [1, 2]] = [-1.0, -mu_t]
+    # n_z about c: n_z - (c_x f_y - c_y f_x)
+    yaw = np.array([cy, -cx, -friction * yaw_radius, 0.0, 0.0, 1.0])
+    rows[4] = yaw
+    rows[5] = np.array([-cy, cx, -friction * yaw_radius, 0.0, 0.0, -1.0])
+    return rows
+
+
+def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
+                   polygon: np.ndarray, margin: float, v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Linear constraint ``G v <= h`` keeping the multibody ZMP of frame k ``margin`` inside the polygon
+    (:func:`linearised_wrench` and :func:`zmp_rows`).
+
+    Args:
+        polygon: (K, 2) support polygon, counter-clockwise, world, m.
+        margin: required distance from the boundary, m.
+
+    Returns:
+        G (K, nv), h (K,).
+    """
+    w, w0 = linearised_wrench(model, data, q, v_prev, dt, v_guess)
+    rows = zmp_rows(polygon, margin)
+    return rows @ w, -rows @ w0
