@@ -43,6 +43,7 @@ class BenchResult:
     ratio_to_floor: float = 0.0
     peak_rss_mib: float = 0.0
     scaling: dict[str, float] = field(default_factory=dict)
+    stream: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -81,8 +82,37 @@ def loop_motion(motion: HumanMotion, times: int) -> HumanMotion:
                        np.concatenate(valid), f"{motion.source} (x{times})", dict(motion.info))
 
 
+def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.0) -> dict[str, float]:
+    """Receive-to-send latency of the UDP stream on loopback, replaying ``clip`` at ``rate`` x real time."""
+    import socket
+    import threading
+
+    from stream.session import StreamingRetargeter
+    from stream.udp import replay, serve
+
+    def free_port() -> int:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            probe.bind(("127.0.0.1", 0))
+            return probe.getsockname()[1]
+
+    rx, tx = free_port(), free_port()
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.bind(("127.0.0.1", tx))
+    session = StreamingRetargeter(robot_name)
+    ready = threading.Event()
+    out: dict = {}
+    server = threading.Thread(target=lambda: out.setdefault("report", serve(
+        session, f"udp://127.0.0.1:{rx}", f"udp://127.0.0.1:{tx}", idle_timeout=2.0, ready=ready.set)))
+    server.start()
+    ready.wait(10)
+    replay(str(clip), f"udp://127.0.0.1:{rx}", rate=rate)
+    server.join(60)
+    sink.close()
+    return out["report"].summary()
+
+
 def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, scaling: bool = True,
-                  out_dir: str | Path | None = None) -> BenchResult:
+                  out_dir: str | Path | None = None, stream: bool = True) -> BenchResult:
     """Time every stage on one clip; see the module docstring."""
     import tempfile
 
@@ -133,6 +163,8 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
         t10, _ = _best(lambda: convert(long, robot), 1)
         result.scaling = {"frames_1x": motion.n_frames, "frames_10x": long.n_frames, "seconds_1x": t1,
                           "seconds_10x": t10, "ratio": t10 / t1}
+    if stream:
+        result.stream = stream_latency(clip, robot_name)
     result.peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result
 
@@ -152,4 +184,8 @@ def format_table(result: BenchResult) -> str:
         s = result.scaling
         lines.append(f"scaling: {s['frames_1x']} frames {s['seconds_1x']:.2f} s, {s['frames_10x']} frames "
                      f"{s['seconds_10x']:.2f} s: {s['ratio']:.1f}x time for 10x frames")
+    if result.stream:
+        st = result.stream
+        lines.append(f"stream (UDP loopback, real time): {st['frames']} frames, latency p50 {st['latency_p50_ms']:.2f} ms, "
+                     f"p99 {st['latency_p99_ms']:.2f} ms")
     return "\n".join(lines)

@@ -127,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
     p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
     p.add_argument("--no-scaling", dest="scaling", action="store_false", help="skip the 10x-length run")
+    p.add_argument("--no-stream", dest="stream", action="store_false", help="skip the UDP stream latency run")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     p = sub.add_parser("stream", help="retarget a live body-tracker stream (UDP JSON)",
@@ -311,7 +312,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     clip = args.clip or str(Path(__file__).resolve().parent.parent / "data" / "samples" / "reach.bvh")
     if args.repeat < 1:
         raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
-    result = run_benchmark(clip, args.robot, repeat=args.repeat, scaling=args.scaling)
+    result = run_benchmark(clip, args.robot, repeat=args.repeat, scaling=args.scaling, stream=args.stream)
     print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
     return 0
 

@@ -7,7 +7,7 @@ SAMPLE = REPO / "data" / "samples" / "reach.bvh"
 
 
 def test_benchmark_reports_every_stage():
-    result = run_benchmark(SAMPLE, "g1", repeat=1, scaling=False)
+    result = run_benchmark(SAMPLE, "g1", repeat=1, scaling=False, stream=False)
     for stage in ("read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "write", "convert"):
         assert result.seconds[stage] > 0 and result.fps[stage] > 0
     assert result.floor_seconds > 0 and result.ratio_to_floor > 1
@@ -25,3 +25,13 @@ def test_loop_motion_is_continuous():
     assert long.n_frames == 3 * motion.n_frames
     jumps = np.abs(np.diff(long.positions, axis=0)).max()
     assert jumps <= np.abs(np.diff(motion.positions, axis=0)).max() + 1e-12
+
+
+def test_stream_latency_on_loopback():
+    from bench.stages import stream_latency
+    from tests.conftest import DATA, require
+
+    clip = require(DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh")
+    report = stream_latency(clip, "talos", rate=4.0)
+    assert report["frames"] > 0 and report["malformed"] == 0
+    assert 0 < report["latency_p50_ms"] <= report["latency_p99_ms"]
