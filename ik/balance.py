@@ -31,6 +31,7 @@ from stabiliser.zmp import (
     contact_wrench,
     finite_difference_motion,
     friction_rows,
+    halfplane_rows,
     linearised_wrench,
     multibody_zmp,
     zmp_from_wrench,
@@ -58,6 +59,12 @@ class BalanceOptions:
             ground wrench's tangential force stays in the friction pyramid and its vertical moment
             about the polygon centre below ``friction x r x f_z`` (r: half the distance between the
             soles), so the feet can hold the motion without sliding or twisting.
+        load_share: the least fraction of the weight each foot must carry (default 0: off; 0.2 cut the
+            physics check's foot slip on the kick from 13 to 11 mm but made the G1 kick infeasible
+            and unstable, so it stays an option): the ZMP stays
+            within (1 - 2 load_share) of the half-distance between the sole centres, across the feet,
+            so neither foot is unloaded and slides (a foot carrying ~2% of the weight slides under
+            the tangential force the motion asks for).
         zmp_margin: the QP keeps the multibody ZMP this far (m) inside the support polygon as a hard
             constraint, linearised per frame (``stabiliser.zmp.zmp_constraint``); 0 disables it.
             The pinv solver has no such constraint (it is the paper's reference form).
@@ -74,6 +81,7 @@ class BalanceOptions:
     zmp_margin: float = 0.025
     zmp_iterations: int = 8
     friction: float = 0.7
+    load_share: float = 0.0
     sole_projection: bool = True
 
 
@@ -136,6 +144,15 @@ class BalanceTracker:
         self._normals, self._offsets = halfplanes(self.polygon)
         sole_xy = [self.config.frame_placement(fid).translation[:2] for fid in robot.sole_frame_ids.values()]
         self.yaw_radius = 0.5 * float(np.linalg.norm(sole_xy[0] - sole_xy[1]))
+        # load sharing: two half-planes across the line between the soles
+        self._share_normals = np.zeros((0, 2))
+        self._share_offsets = np.zeros(0)
+        if opts.load_share > 0:
+            across = (sole_xy[0] - sole_xy[1]) / max(2.0 * self.yaw_radius, 1e-9)
+            mid = 0.5 * (sole_xy[0] + sole_xy[1])
+            reach = (1.0 - 2.0 * opts.load_share) * self.yaw_radius
+            self._share_normals = np.stack([across, -across])
+            self._share_offsets = np.array([across @ mid + reach, -across @ mid + reach])
         self._friction_rows = friction_rows(self.centre, opts.friction, self.yaw_radius) if opts.friction > 0 else None
         self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
                       for fid in robot.sole_frame_ids.values()]
@@ -215,7 +232,8 @@ class BalanceTracker:
         for _ in range(opts.zmp_iterations if use_zmp else 1):
             if use_zmp:
                 w_lin, w0 = linearised_wrench(model, self._dyn, q_now, v_prev, dt, guess)
-                rows = zmp_rows(self.polygon, margin)
+                rows = np.vstack([zmp_rows(self.polygon, margin),
+                                  halfplane_rows(self._share_normals, self._share_offsets)])
                 g, h = rows @ w_lin, -rows @ w0 - rows @ w_lin @ offset
                 g2 = h2 = None
                 if fr is not None:
@@ -234,7 +252,11 @@ class BalanceTracker:
             # inside a convex polygon the distance to the boundary is the smallest half-plane distance
             v_eff = pin.difference(model, q_now, q) * fps
             wrench = contact_wrench(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            actual = float(np.min(self._offsets - self._normals @ zmp_from_wrench(wrench)))
+            zmp_k = zmp_from_wrench(wrench)
+            actual = float(np.min(self._offsets - self._normals @ zmp_k))
+            if len(self._share_offsets):
+                # a load-sharing shortfall counts like a margin shortfall
+                actual = min(actual, opts.zmp_margin + float(np.min(self._share_offsets - self._share_normals @ zmp_k)))
             slide = float(np.max(fr @ wrench) / max(wrench[2], 1e-6)) if fr is not None else 0.0
             score = (max(opts.zmp_margin - actual, 0.0), max(slide, 0.0))
             if best is None or score < best[0]:

@@ -118,20 +118,25 @@ def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: n
     return w, to_world @ (tau_g - slope @ v_g)
 
 
-def zmp_rows(polygon: np.ndarray, margin: float) -> np.ndarray:
-    """Rows R (K, 6) with ``R w <= 0`` iff the ZMP of wrench w is ``margin`` inside the polygon.
+def halfplane_rows(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Rows R (K, 6) with ``R w <= 0`` iff the ZMP p of wrench w satisfies ``normals @ p <= offsets``.
 
-    For each polygon edge with outward normal n and offset d, ``n . p_zmp <= d - margin`` is
-    ``n_y n_x - n_x n_y - (d - margin) f_z <= 0`` in the wrench (ground at z = 0, f_z > 0).
+    ``n . p_zmp <= d`` is ``n_y n_x - n_x n_y - d f_z <= 0`` in the wrench [f, n] (ground at z = 0,
+    f_z > 0), with ``p_x = -n_y / f_z`` and ``p_y = n_x / f_z``.
     """
-    from stabiliser.support import halfplanes
-
-    normals, offsets = halfplanes(polygon)
     rows = np.zeros((len(normals), 6))
-    rows[:, 2] = -(offsets - margin)
+    rows[:, 2] = -np.asarray(offsets, dtype=float)
     rows[:, 3] = normals[:, 1]
     rows[:, 4] = -normals[:, 0]
     return rows
+
+
+def zmp_rows(polygon: np.ndarray, margin: float) -> np.ndarray:
+    """Rows R (K, 6) with ``R w <= 0`` iff the ZMP of wrench w is ``margin`` inside the polygon."""
+    from stabiliser.support import halfplanes
+
+    normals, offsets = halfplanes(polygon)
+    return halfplane_rows(normals, offsets - margin)
 
 
 def friction_rows(centre: np.ndarray, friction: float, yaw_radius: float) -> np.ndarray:
