@@ -129,3 +129,16 @@ def test_sample_clip_is_made_by_the_project(tmp_path):
     subprocess.run([sys.executable, str(REPO / "examples" / "make_sample.py"), str(out)], check=True,
                    capture_output=True)
     assert out.read_text() == SAMPLE.read_text()
+
+
+def test_batch_conversion_reports_failures_and_continues(tmp_path):
+    clips = tmp_path / "clips"
+    clips.mkdir()
+    (clips / "good.bvh").write_text(SAMPLE.read_text())
+    (clips / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n")
+    out = tmp_path / "out"
+    code, stdout, stderr = run("convert", clips, "-o", out, "--jobs", "2", "--robot", "g1", "-q")
+    assert code == 1, stderr
+    assert (out / "good_g1.npz").is_file() and not (out / "broken_g1.npz").exists()
+    assert "| good.bvh |" in stdout and "FAILED" in stdout and "broken.bvh" in stdout
+    assert "1 converted, 1 failed" in stdout
