@@ -12,29 +12,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from retarget.arguments import non_negative_float as _non_negative_float
+from retarget.arguments import positive_float as _positive_float
 from retarget.errors import RetargetError
 
 EXIT_USAGE = 2
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def _calibration(text: str) -> str | int:

@@ -14,19 +14,10 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
+from retarget.arguments import positive_float as _positive_float
 from retarget.errors import RetargetError
 
 EXIT_USAGE = 2
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
