@@ -93,6 +93,21 @@ def build_parser() -> argparse.ArgumentParser:
     exporters.cli.add_arguments(p)
     for name, (help_text, description, add, _run) in viz.cli.COMMANDS.items():
         add(sub.add_parser(name, help=help_text, description=description))
+    import learn.cli
+
+    add_dmp, _ = learn.cli.COMMANDS["dmp"]
+    add_dmp(sub.add_parser("dmp", help="encode a trajectory's joints as DMPs (JSON)",
+                           description="Encode the selected joints of a trajectory as Dynamical Movement "
+                           "Primitives and write their parameters as JSON."))
+    p = sub.add_parser("learn", help="refine a demonstration by reinforcement learning (PI^BB)",
+                       description="Seed learning with a balanced demonstration: DMPs refined by PI^BB with "
+                       "covariance adaptation, with the paper's cost function.")
+    learn_sub = p.add_subparsers(dest="learn_command", metavar="TASK")
+    learn_sub.required = True
+    for words, help_text in (("learn reach", "learn a balanced reach to a new goal"),
+                             ("learn sweep", "grid-search a cost weight, in parallel processes")):
+        add, _ = learn.cli.COMMANDS[words]
+        add(learn_sub.add_parser(words.split()[1], help=help_text, description=help_text))
     import physics.cli
 
     p = sub.add_parser("simulate", help="play a trajectory on a simulated robot (MuJoCo) and judge it",
@@ -335,6 +350,15 @@ def _viz(name: str):
     return run
 
 
+def _learn(words: str):
+    def run(args: argparse.Namespace) -> int:
+        import learn.cli
+
+        return learn.cli.COMMANDS[words][1](args)
+
+    return run
+
+
 def _simulate(args: argparse.Namespace) -> int:
     import physics.cli
 
@@ -352,7 +376,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     handlers = {"inspect": cmd_inspect, "convert": cmd_convert, "robots": cmd_robots, "bench": cmd_bench,
                 "stream": cmd_stream, "replay": cmd_replay, "export": _export, "preview": _viz("preview"),
-                "report": _viz("report"), "simulate": _simulate}
+                "report": _viz("report"), "simulate": _simulate, "dmp": _learn("dmp"),
+                "learn": lambda a: _learn(f"learn {a.learn_command}")(a)}
     try:
         return handlers[args.command](args)
     except RetargetError as exc:
