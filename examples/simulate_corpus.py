@@ -15,6 +15,8 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
+
 UPPER_BODY = ("dataset-2_raise-up-right-hand_normal_001.bvh", "dataset-2_wave-right-hand_normal_001.bvh",
               "dataset-1_bow_normal_001.bvh", "Ges01_wavehand.csv", "Ges05_demopoint.csv")
 
@@ -41,7 +43,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
     data = Path(args.data)
-    clips = sorted(p for pat in ("mocap/*/*.bvh", "trackers/*/*.csv", "trackers/*/*.mvnx") for p in data.glob(pat))
+    clips = corpus(data)
     if not clips:
         print(f"no clips under {data}", file=sys.stderr)
         return 2

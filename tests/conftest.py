@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -52,3 +53,20 @@ def converted(clip: Path, robot: str, **options):
         _CACHE[key] = (motion, retarget.convert(motion, robot, **options))
     return _CACHE[key]
 
+
+
+def still_lowest(motion, speed: float = 0.1, window_s: float = 0.1) -> list[np.ndarray]:
+    """Per foot, the lowest joint height (foot or toes) at frames where the foot is still: every
+    joint of it stays within speed * window of its position over +-window."""
+    out = []
+    w = max(1, round(window_s * motion.fps))
+    for side in ("left", "right"):
+        pts = np.stack([motion.position(f"{side}_foot"), motion.position(f"{side}_toes")], axis=1)
+        n = len(pts)
+        idx = np.arange(n)
+        worst = np.zeros((n, 2))
+        for o in range(-w, w + 1):
+            worst = np.maximum(worst, np.linalg.norm(pts[np.clip(idx + o, 0, n - 1)] - pts, axis=-1))
+        still = (worst < speed * w / motion.fps).all(axis=1)
+        out.append(pts[still, :, 2].min(axis=1))
+    return out

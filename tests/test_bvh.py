@@ -33,6 +33,7 @@ from retarget.readers.bvh import (
 )
 from retarget.readers.common import UNIT_SCALES, Y_UP_TO_Z_UP
 from retarget.skeletons import convention_mapping
+from tests.conftest import still_lowest
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 BANDAI = [
@@ -58,21 +59,6 @@ def mocap(rel: str) -> Path:
     return path
 
 
-def still_lowest(motion, speed: float = 0.1, window_s: float = 0.1) -> list[np.ndarray]:
-    """Per foot, the lowest joint height (foot or toes) at frames where the foot is still: every
-    joint of it stays within speed * window of its position over +-window."""
-    out = []
-    w = max(1, round(window_s * motion.fps))
-    for side in ("left", "right"):
-        pts = np.stack([motion.position(f"{side}_foot"), motion.position(f"{side}_toes")], axis=1)
-        n = len(pts)
-        idx = np.arange(n)
-        worst = np.zeros((n, 2))
-        for o in range(-w, w + 1):
-            worst = np.maximum(worst, np.linalg.norm(pts[np.clip(idx + o, 0, n - 1)] - pts, axis=-1))
-        still = (worst < speed * w / motion.fps).all(axis=1)
-        out.append(pts[still, :, 2].min(axis=1))
-    return out
 
 
 @pytest.fixture(scope="module")

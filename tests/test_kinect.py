@@ -20,6 +20,7 @@ from retarget.readers.kinect import (
     parse_kinect_csv,
     segment_frames,
 )
+from tests.conftest import still_lowest
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "trackers" / "kinect_v2"
 FILES = ["Ges01_wavehand.csv", "Ges05_demopoint.csv"]
@@ -36,19 +37,6 @@ def kinect(name: str) -> Path:
     return path
 
 
-def still_lowest(motion, speed: float = 0.1, window_s: float = 0.1) -> np.ndarray:
-    lows = []
-    w = max(1, round(window_s * motion.fps))
-    for side in ("left", "right"):
-        pts = np.stack([motion.position(f"{side}_foot"), motion.position(f"{side}_toes")], axis=1)
-        n = len(pts)
-        idx = np.arange(n)
-        worst = np.zeros((n, 2))
-        for o in range(-w, w + 1):
-            worst = np.maximum(worst, np.linalg.norm(pts[np.clip(idx + o, 0, n - 1)] - pts, axis=-1))
-        still = (worst < speed * w / motion.fps).all(axis=1)
-        lows.append(pts[still, :, 2].min(axis=1))
-    return np.concatenate(lows)
 
 
 @pytest.mark.parametrize("name", FILES)
@@ -72,7 +60,7 @@ def test_real_files_load(name):
 @pytest.mark.parametrize("name", FILES)
 def test_ground_where_feet_stand_still(name):
     m = load_kinect(kinect(name))
-    lows = still_lowest(m)
+    lows = np.concatenate(still_lowest(m))
     assert lows.size > 100
     assert abs(np.median(lows)) < 0.01
     assert np.abs(lows).max() < GROUND_TOL[name], np.abs(lows).max()
