@@ -25,6 +25,7 @@ import pinocchio as pin
 from ik.robot import Robot
 from ik.solvers import damped_solve, make_solver
 from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
+from retarget.errors import OptionError
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
 from stabiliser.zmp import (
@@ -68,6 +69,10 @@ class BalanceOptions:
         zmp_margin: the QP keeps the multibody ZMP this far (m) inside the support polygon as a hard
             constraint, linearised per frame (``stabiliser.zmp.zmp_constraint``); 0 disables it.
             The pinv solver has no such constraint (it is the paper's reference form).
+        engine: ``"auto"`` (the compiled step, ``ik._balance_native``, when it is built and matches
+            the installed Pinocchio; else Python), ``"native"`` (the compiled step or an error) or
+            ``"python"`` (this module's reference implementation). Both run the same algorithm; the
+            tests hold them equal on real clips.
     """
 
     solver: str = "qp"
@@ -83,6 +88,7 @@ class BalanceOptions:
     friction: float = 0.7
     load_share: float = 0.0
     sole_projection: bool = True
+    engine: str = "auto"
 
 
 @dataclass
@@ -171,18 +177,42 @@ class BalanceTracker:
         self.weights[robot.idx_v] = 1.0
         self.weights[3:6] = opts.base_weight
         self.weights[0:3] = 1e-3
-        self.history = [q0.copy()]          # the last three configurations
+        self._history = [q0.copy()]          # the last three configurations
         self.com_history = [self.config.com.copy()]
-        self.relaxed_frames = 0
-        self.margin_shortfalls = 0      # frames whose ZMP margin the sequential QP could not reach
+        self._relaxed_frames = 0
+        self._margin_shortfalls = 0      # frames whose ZMP margin the sequential QP could not reach
+        self._core = _native_core(self, opts.engine)
+
+    @property
+    def engine(self) -> str:
+        """``"native"`` or ``"python"``: which implementation steps this tracker."""
+        return "python" if self._core is None else "native"
 
     @property
     def q(self) -> np.ndarray:
-        return self.config.q
+        return self.config.q if self._core is None else self._core.q
 
     @property
     def com(self) -> np.ndarray:
-        return self.config.com
+        return self.config.com if self._core is None else self._core.com
+
+    @property
+    def zmp_ref(self) -> np.ndarray:
+        """(2,) the stabiliser's reference ZMP of the latest step, m."""
+        return self.controller.zmp_ref if self._core is None else self._core.zmp_ref
+
+    @property
+    def history(self) -> list[np.ndarray]:
+        """The last (up to three) configurations, oldest first."""
+        return self._history if self._core is None else list(self._core.history)
+
+    @property
+    def relaxed_frames(self) -> int:
+        return self._relaxed_frames if self._core is None else self._core.relaxed_frames
+
+    @property
+    def margin_shortfalls(self) -> int:
+        return self._margin_shortfalls if self._core is None else self._core.margin_shortfalls
 
     def step(self, joint_target: np.ndarray, joint_velocity: np.ndarray,
              base_orientation: np.ndarray | None = None) -> np.ndarray:
@@ -192,8 +222,14 @@ class BalanceTracker:
         Returns:
             (nq,) the next configuration.
         """
+        if self._core is not None:
+            target = np.asarray(joint_target, dtype=float)
+            velocity = np.asarray(joint_velocity, dtype=float)
+            if base_orientation is None:
+                return self._core.step(target, velocity)
+            return self._core.step(target, velocity, np.asarray(base_orientation, dtype=float))
         opts, model, robot, config, fps, dt = self.opts, self.model, self.robot, self.config, self.fps, self.dt
-        hist = self.history
+        hist = self._history
         com = config.com
         com_vel = (com - self.com_history[-2]) * fps if len(self.com_history) > 1 else np.zeros(3)
         zmp_measured = None
@@ -272,8 +308,8 @@ class BalanceTracker:
         if use_zmp and best is not None:
             _, q, result, actual = best
             if actual < opts.zmp_margin - 1e-3:
-                self.margin_shortfalls += 1
-        self.relaxed_frames += int(result.relaxed)
+                self._margin_shortfalls += 1
+        self._relaxed_frames += int(result.relaxed)
         config.update(q)
         hist.append(q.copy())
         self.com_history.append(config.com.copy())
@@ -281,6 +317,48 @@ class BalanceTracker:
             del hist[0]
             del self.com_history[0]
         return q
+
+
+    def run(self, joint_targets: np.ndarray, joint_velocities: np.ndarray, base_orientations: np.ndarray | None = None,
+            progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step through a block of frames as :func:`track` does: frame k+1 from ``joint_targets[k]``,
+        ``joint_velocities[k + 1]`` and ``base_orientations[k + 1]``; row 0 is the current state.
+
+        Args:
+            joint_targets, joint_velocities: (n, J) rad, rad/s. base_orientations: (n, 3, 3) or None.
+            progress: called with the number of frames done (blocks of 256 frames on the native engine).
+
+        Returns:
+            configurations (n, nq), CoM (n, 3) m, reference ZMP (n, 2) m.
+        """
+        n = len(joint_targets)
+        qs = np.empty((n, self.model.nq))
+        coms = np.empty((n, 3))
+        zmp_ref = np.empty((n, 2))
+        qs[0], coms[0], zmp_ref[0] = self.q, self.com, self.zmp_ref
+        if self._core is not None:
+            targets = np.ascontiguousarray(joint_targets, dtype=float)
+            velocities = np.ascontiguousarray(joint_velocities, dtype=float)
+            rots = (np.zeros((0, 3)) if base_orientations is None
+                    else np.ascontiguousarray(np.asarray(base_orientations, dtype=float).reshape(-1, 3)))
+            block = 256 if progress is not None else max(n, 1)
+            for start in range(0, max(n - 1, 0), block):
+                stop = min(start + block, n - 1)       # frames start+1 .. stop
+                sl = slice(start, stop + 1)
+                out_q, out_c, out_z = self._core.run(targets[sl], velocities[sl],
+                                                     rots[3 * start:3 * (stop + 1)] if len(rots) else rots)
+                qs[start + 1:stop + 1], coms[start + 1:stop + 1], zmp_ref[start + 1:stop + 1] = out_q[1:], out_c[1:], out_z[1:]
+                if progress is not None:
+                    progress(stop + 1)
+            return qs, coms, zmp_ref
+        for k in range(n - 1):
+            rot = base_orientations[k + 1] if base_orientations is not None else None
+            qs[k + 1] = self.step(joint_targets[k], joint_velocities[k + 1], rot)
+            coms[k + 1] = self.com
+            zmp_ref[k + 1] = self.zmp_ref
+            if progress is not None:
+                progress(k + 2)
+        return qs, coms, zmp_ref
 
 
 def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray, fps: float,
@@ -305,17 +383,7 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
         q[robot.idx_q] = joint_targets[0]
     tracker = BalanceTracker(robot, fps, q, options,
                              base_orientations[0] if base_orientations is not None else None)
-    qs = np.empty((n, robot.model.nq))
-    coms = np.empty((n, 3))
-    zmp_ref = np.empty((n, 2))
-    qs[0], coms[0], zmp_ref[0] = tracker.q, tracker.com, tracker.centre
-    for k in range(n - 1):
-        rot = base_orientations[k + 1] if base_orientations is not None else None
-        qs[k + 1] = tracker.step(joint_targets[k], joint_velocities[k + 1], rot)
-        coms[k + 1] = tracker.com
-        zmp_ref[k + 1] = tracker.controller.zmp_ref
-        if progress is not None:
-            progress(k + 2)
+    qs, coms, zmp_ref = tracker.run(joint_targets, joint_velocities, base_orientations, progress)
     v_all, _ = finite_difference_motion(robot.model, qs, fps)
     return BalancedMotion(qs, v_all, coms, zmp_ref, tracker.polygon, tracker.centre, tracker.relaxed_frames,
                           tracker.margin_shortfalls)
@@ -331,3 +399,56 @@ def _project_soles(model: pin.Model, config: Configuration, soles: list[FrameTas
     q = pin.integrate(model, config.q, step)
     q[robot.idx_q] = np.clip(q[robot.idx_q], robot.lower, robot.upper)
     return q
+
+
+ENGINES = ("auto", "native", "python")
+
+
+def _native_core(tracker: BalanceTracker, engine: str):
+    """The compiled step configured exactly like ``tracker`` (None for the Python engine)."""
+    from ik.native import balance_module, unavailable_reason
+
+    if engine not in ENGINES:
+        raise OptionError(f"unknown balance engine {engine!r} (use {', '.join(ENGINES)})")
+    if engine == "python":
+        return None
+    module = balance_module()
+    if module is None:
+        if engine == "native":
+            raise OptionError(f"balance engine 'native' unavailable: {unavailable_reason()}")
+        return None
+    opts, robot = tracker.opts, tracker.robot
+    p = module.BalanceParams()
+    p.fps = float(tracker.fps)
+    p.sole_frames = np.array([t.frame_id for t in tracker.soles], dtype=np.int32)
+    p.sole_target_0 = tracker.soles[0].target.homogeneous
+    p.sole_target_1 = tracker.soles[1].target.homogeneous
+    p.sole_gain = float(tracker.soles[0].gain)
+    p.com_height_gain = float(opts.com_height_gain)
+    p.com_height = float(tracker.com_height)
+    p.posture_gain = float(opts.posture_gain)
+    p.base_gain = float(opts.base_gain)
+    p.idx_q = robot.idx_q.astype(np.int32)
+    p.idx_v = robot.idx_v.astype(np.int32)
+    p.lower, p.upper, p.vmax = robot.lower.astype(float), robot.upper.astype(float), tracker.vmax.astype(float)
+    p.weights = tracker.weights.astype(float)
+    p.normals, p.offsets = np.asarray(tracker._normals, dtype=float), np.asarray(tracker._offsets, dtype=float)
+    p.share_normals = np.asarray(tracker._share_normals, dtype=float).reshape(-1, 2)
+    p.share_offsets = np.asarray(tracker._share_offsets, dtype=float)
+    p.friction_rows = (np.zeros((0, 6)) if tracker._friction_rows is None
+                       else np.asarray(tracker._friction_rows, dtype=float))
+    p.zmp_margin = float(opts.zmp_margin)
+    p.zmp_iterations = int(opts.zmp_iterations)
+    p.use_qp = opts.solver == "qp"
+    p.sole_projection = bool(opts.sole_projection)
+    lipm = tracker.controller
+    p.centre = np.asarray(lipm.centre, dtype=float)
+    p.gamma, p.k_xi, p.integral_limit = float(lipm.gains.gamma), float(lipm.gains.k_xi), float(lipm.gains.integral_limit)
+    p.variable_height = bool(lipm.gains.variable_height)
+    p.z_ground = float(lipm.z_ground)
+    solver = tracker.solver
+    if opts.solver == "qp":
+        p.regularisation, p.relax_weight = float(solver.regularisation), float(solver.relax_weight)
+    else:
+        p.pinv_damping = float(solver.damping)
+    return module.BalanceCore(tracker.model, p, tracker.config.q.copy(), np.asarray(tracker.base_task.target, dtype=float))

@@ -79,12 +79,38 @@ def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: 
     return v, a
 
 
-def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
-    """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
+def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0,
+                        engine: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Velocities, accelerations (:func:`finite_difference_motion`), multibody ZMP and CoM of a whole
+    configuration trajectory, in one pass.
+
+    Args:
+        configurations: (N, nq) sampled at ``fps`` (Hz).
+        engine: ``"auto"`` (compiled, ``ik.native``, when available), ``"native"`` or ``"python"``.
+
+    Returns:
+        v (N, nv), a (N, nv), zmp (N, 2) m, com (N, 3) m (world).
+    """
+    from ik.native import balance_module, unavailable_reason
+
+    configurations = np.ascontiguousarray(configurations, dtype=float)
+    module = None if engine == "python" else balance_module()
+    if engine == "native" and module is None:
+        raise RuntimeError(f"native dynamics unavailable: {unavailable_reason()}")
+    if module is not None and len(configurations):
+        v, a, zmp, com = module.trajectory_dynamics(model, configurations, float(fps), float(z_ground))
+        return np.asarray(v), np.asarray(a), np.asarray(zmp), np.asarray(com)
     data = model.createData()
     v, a = finite_difference_motion(model, configurations, fps)
-    return np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
-                     for k in range(len(configurations))])
+    zmp = np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
+                    for k in range(len(configurations))]).reshape(-1, 2)
+    com = np.array([pin.centerOfMass(model, data, q) for q in configurations]).reshape(-1, 3)
+    return v, a, zmp, com
+
+
+def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
+    """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
+    return trajectory_dynamics(model, configurations, fps, z_ground)[2]
 
 
 def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,

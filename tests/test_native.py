@@ -1,0 +1,103 @@
+"""ik.native: the compiled balance step is built, and it is the Python reference step, frame for frame."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+import ik.native
+from ik.balance import BalanceOptions, BalanceTracker, track
+from ik.robot import load_robot
+from retarget.errors import OptionError
+from stabiliser.zmp import trajectory_dynamics
+from tests.conftest import DATA, converted, require
+
+needs_native = pytest.mark.skipif(ik.native.balance_module() is None,
+                                  reason=f"compiled balance step unavailable: {ik.native.unavailable_reason()}")
+
+
+def test_built_where_a_compiler_exists():
+    if shutil.which("c++") is None and shutil.which("g++") is None:
+        pytest.skip("no C++ compiler on this machine: the Python engine is used")
+    assert ik.native.balance_module() is not None, ik.native.unavailable_reason()
+
+
+def _targets(clip: str, robot_name: str, frames: int):
+    """Real imitation targets: a converted clip's joint trajectory (limits respected), its rates and
+    base orientations."""
+    from scipy.spatial.transform import Rotation
+
+    _, traj = converted(require(DATA / clip), robot_name)
+    sl = slice(0, frames)
+    rots = Rotation.from_quat(traj.base_orientation[sl]).as_matrix()
+    return traj.joint_positions[sl], traj.joint_velocities[sl], traj.fps, rots
+
+
+@needs_native
+@pytest.mark.parametrize(("clip", "robot_name", "speed"), [
+    ("mocap/cmu/bvh11_131_01.bvh", "talos", 1.5),
+    ("mocap/bandai/dataset-1_kick_normal_001.bvh", "g1", 1.0),
+    ("trackers/kinect_v2/Ges05_demopoint.csv", "talos", 1.5),
+])
+@pytest.mark.parametrize("solver", ["qp", "pinv"])
+def test_native_step_equals_python_on_real_clips(clip, robot_name, speed, solver):
+    robot = load_robot(robot_name)
+    q, qd, fps, rots = _targets(clip, robot_name, 500)
+    # played faster than captured, so the ZMP and friction constraints are active on many frames
+    fps = speed * fps
+    qd = qd * speed
+    out = {}
+    for engine in ("python", "native"):
+        out[engine] = track(robot, q, qd, fps, base_orientations=rots,
+                            options=BalanceOptions(solver=solver, engine=engine))
+    py, nat = out["python"], out["native"]
+    assert np.abs(py.configurations - nat.configurations).max() < 1e-7
+    assert np.abs(py.zmp_reference - nat.zmp_reference).max() < 1e-7
+    assert np.abs(py.com - nat.com).max() < 1e-7
+    assert (py.relaxed_frames, py.margin_shortfalls) == (nat.relaxed_frames, nat.margin_shortfalls)
+
+
+@needs_native
+def test_tracker_state_is_shared_by_step_and_run():
+    robot = load_robot("talos")
+    n = 60
+    q = np.tile(robot.joint_positions(robot.q_standing), (n, 1))
+    q[:, robot.joints_of(robot.profile.groups["arms"])] += np.linspace(0, 0.5, n)[:, None]
+    qd = np.gradient(q, axis=0) * 50.0
+    a = BalanceTracker(robot, 50.0, robot.q_standing, BalanceOptions(engine="native"))
+    b = BalanceTracker(robot, 50.0, robot.q_standing, BalanceOptions(engine="python"))
+    assert (a.engine, b.engine) == ("native", "python")
+    qs, coms, zmp_ref = a.run(q[:30], qd[:30])
+    for k in range(29):
+        b.step(q[k], qd[k + 1])
+    assert np.allclose(qs[-1], b.q, atol=1e-9) and np.allclose(a.com, b.com, atol=1e-9)
+    assert np.allclose(a.zmp_ref, b.zmp_ref, atol=1e-9)
+    assert len(a.history) == len(b.history) == 3
+    assert np.allclose(np.array(a.history), np.array(b.history), atol=1e-9)
+
+
+def test_engine_option_checked(monkeypatch):
+    robot = load_robot("g1")
+    with pytest.raises(OptionError, match="unknown balance engine"):
+        BalanceTracker(robot, 30.0, robot.q_standing, BalanceOptions(engine="gpu"))
+    monkeypatch.setattr(ik.native, "balance_module", lambda: None)
+    monkeypatch.setattr(ik.native, "unavailable_reason", lambda: "not built")
+    with pytest.raises(OptionError, match="native.*not built"):
+        BalanceTracker(robot, 30.0, robot.q_standing, BalanceOptions(engine="native"))
+    assert BalanceTracker(robot, 30.0, robot.q_standing, BalanceOptions()).engine == "python"
+
+
+@needs_native
+def test_trajectory_dynamics_native_equals_python():
+    robot = load_robot("talos")
+    n = 200
+    qs = np.tile(robot.q_standing, (n, 1))
+    t = np.linspace(0, 4, n)
+    qs[:, robot.idx_q] += 0.2 * np.sin(3 * t)[:, None]
+    qs[:, 0] += 0.05 * np.sin(t)
+    py = trajectory_dynamics(robot.model, qs, 50.0, engine="python")
+    nat = trajectory_dynamics(robot.model, qs, 50.0, engine="native")
+    for a, b in zip(py, nat, strict=True):
+        assert a.shape == b.shape and np.abs(a - b).max() < 1e-9
