@@ -28,6 +28,7 @@ from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
 from retarget.errors import OptionError
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
+from stabiliser.wrench_cone import feet_wrench_cone
 from stabiliser.zmp import (
     contact_wrench,
     finite_difference_motion,
@@ -86,6 +87,7 @@ class BalanceOptions:
     zmp_margin: float = 0.025
     zmp_iterations: int = 8
     friction: float = 0.7
+    friction_model: str = "total"
     load_share: float = 0.0
     sole_projection: bool = True
     engine: str = "auto"
@@ -159,7 +161,16 @@ class BalanceTracker:
             reach = (1.0 - 2.0 * opts.load_share) * self.yaw_radius
             self._share_normals = np.stack([across, -across])
             self._share_offsets = np.array([across @ mid + reach, -across @ mid + reach])
-        self._friction_rows = friction_rows(self.centre, opts.friction, self.yaw_radius) if opts.friction > 0 else None
+        self._friction_rows = None
+        if opts.friction > 0 and opts.friction_model == "feet":
+            placements, corners = [], []
+            for side, fid in robot.sole_frame_ids.items():
+                m = self.config.frame_placement(fid)
+                placements.append((m.rotation.copy(), m.translation.copy()))
+                corners.append(robot.profile.soles[side].corners())
+            self._friction_rows = feet_wrench_cone(placements, corners, opts.friction)
+        elif opts.friction > 0:
+            self._friction_rows = friction_rows(self.centre, opts.friction, self.yaw_radius)
         self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
                       for fid in robot.sole_frame_ids.values()]
         self.com_height = float(self.config.com[2])
@@ -265,7 +276,23 @@ class BalanceTracker:
         margin = opts.zmp_margin
         fr = self._friction_rows
         best = None                      # (score, q, result) of the best iterate
-        for _ in range(opts.zmp_iterations if use_zmp else 1):
+        iterations = opts.zmp_iterations if use_zmp else 1
+        if use_zmp:
+            # probe: the step without the ZMP and friction rows, when it is the equality-constrained
+            # optimum inside the bounds; if its realised wrench already meets them, they are inactive
+            # and the linearisation (RNEA derivatives) is not needed
+            probe = self.solver.equality_step(a, b, v_sec, lower, upper, self.weights)
+            if probe is not None:
+                q = pin.integrate(model, q_now, probe.velocity * dt)
+                if opts.sole_projection:
+                    config.update(q)
+                    q = _project_soles(model, config, self.soles, robot)
+                actual, slide = self._realised(q_now, q, v_prev)
+                if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
+                    self.solver.accept(probe.velocity)
+                    best = ((0.0, 0.0), q, probe, actual)
+                    iterations = 0
+        for _ in range(iterations):
             if use_zmp:
                 w_lin, w0 = linearised_wrench(model, self._dyn, q_now, v_prev, dt, guess)
                 rows = np.vstack([zmp_rows(self.polygon, margin),
@@ -284,16 +311,8 @@ class BalanceTracker:
                 q = _project_soles(model, config, self.soles, robot)
             if not use_zmp:
                 break
-            # the velocity actually realised (projection included) decides this frame's wrench;
-            # inside a convex polygon the distance to the boundary is the smallest half-plane distance
             v_eff = pin.difference(model, q_now, q) * fps
-            wrench = contact_wrench(model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
-            zmp_k = zmp_from_wrench(wrench)
-            actual = float(np.min(self._offsets - self._normals @ zmp_k))
-            if len(self._share_offsets):
-                # a load-sharing shortfall counts like a margin shortfall
-                actual = min(actual, opts.zmp_margin + float(np.min(self._share_offsets - self._share_normals @ zmp_k)))
-            slide = float(np.max(fr @ wrench) / max(wrench[2], 1e-6)) if fr is not None else 0.0
+            actual, slide = self._realised(q_now, q, v_prev)
             score = (max(opts.zmp_margin - actual, 0.0), max(slide, 0.0))
             if best is None or score < best[0]:
                 best = (score, q, result, actual)
@@ -318,6 +337,21 @@ class BalanceTracker:
             del self.com_history[0]
         return q
 
+
+    def _realised(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> tuple[float, float]:
+        """(ZMP margin m, friction excess per newton) of the step q_now -> q actually realised
+        (projection included): the wrench of this frame from the finite differences the reported
+        ZMP uses. Inside a convex polygon the distance to the boundary is the smallest half-plane
+        distance; a load-sharing shortfall counts like a margin shortfall."""
+        opts, fps, fr = self.opts, self.fps, self._friction_rows
+        v_eff = pin.difference(self.model, q_now, q) * fps
+        wrench = contact_wrench(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
+        zmp_k = zmp_from_wrench(wrench)
+        actual = float(np.min(self._offsets - self._normals @ zmp_k))
+        if len(self._share_offsets):
+            actual = min(actual, opts.zmp_margin + float(np.min(self._share_offsets - self._share_normals @ zmp_k)))
+        slide = float(np.max(fr @ wrench) / max(wrench[2], 1e-6)) if fr is not None else 0.0
+        return actual, slide
 
     def run(self, joint_targets: np.ndarray, joint_velocities: np.ndarray, base_orientations: np.ndarray | None = None,
             progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -377,7 +411,6 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
         q_start: (nq,) initial configuration (default: standing, with the first targets).
         progress: called with the number of frames done.
     """
-    n = joint_targets.shape[0]
     q = robot.q_standing.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
     if q_start is None:
         q[robot.idx_q] = joint_targets[0]

@@ -151,6 +151,24 @@ class QPSolver:
         self._warm = None
         return SolverResult(np.clip(v_sec, lo, hi), True, float(np.linalg.norm(a @ v_sec - b)))
 
+    def equality_step(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                      weights: np.ndarray | None = None) -> SolverResult | None:
+        """The equality-constrained optimum (no inequalities) if it lies inside the bounds, else None.
+        Nothing is remembered (see :meth:`accept`)."""
+        n = a.shape[1]
+        w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+        big = 1e6
+        lo = np.where(np.isfinite(lower), lower, -big)
+        hi = np.where(np.isfinite(upper), upper, big)
+        v = self._equality_optimum(w + self.regularisation, v_sec * w / (w + self.regularisation), a, b)
+        if v is None or np.any(v < lo) or np.any(v > hi):
+            return None
+        return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
+
+    def accept(self, v: np.ndarray) -> None:
+        """Take ``v`` as this frame's solution (the next QP's warm start)."""
+        self._warm = v
+
     @staticmethod
     def _equality_optimum(diag: np.ndarray, target: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """argmin 1/2 sum diag (v - target)^2 subject to A v = b (KKT with a diagonal Hessian)."""

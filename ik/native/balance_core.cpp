@@ -23,6 +23,7 @@
 #include <boost/python.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -191,7 +192,30 @@ class BalanceCore {
     VectorXd best_q;
     Solution best_result, result;
     VectorXd q;
-    const int iterations = use_zmp ? std::max(p_.zmp_iterations, 1) : 1;
+    int iterations = use_zmp ? std::max(p_.zmp_iterations, 1) : 1;
+    if (use_zmp) {
+      // probe: the equality-constrained optimum inside the bounds, without the ZMP/friction rows; if
+      // its realised wrench meets them they are inactive and no linearisation is needed
+      VectorXd v_probe;
+      if (equality_step(a, b, v_sec, lower, upper, v_probe)) {
+        q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
+        if (p_.sole_projection) {
+          update(q);
+          q = project_soles();
+        }
+        double actual, slide;
+        realised(q_now, q, v_prev, actual, slide);
+        if (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3) {
+          warm_ = v_probe;
+          has_warm_ = true;
+          have_best = true;
+          best_q = q;
+          best_result = {v_probe, false};
+          best_actual = actual;
+          iterations = 0;
+        }
+      }
+    }
     for (int it = 0; it < iterations; ++it) {
       if (use_zmp) {
         MatrixXd w_lin;
@@ -225,12 +249,8 @@ class BalanceCore {
       }
       if (!use_zmp) break;
       VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-      Eigen::Matrix<double, 6, 1> wrench = contact_wrench(q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
-      Eigen::Vector2d zmp_k = zmp_of(wrench);
-      double actual = (p_.offsets - p_.normals * zmp_k).minCoeff();
-      if (p_.share_offsets.size() > 0)
-        actual = std::min(actual, p_.zmp_margin + (p_.share_offsets - p_.share_normals * zmp_k).minCoeff());
-      const double slide = has_friction ? (p_.friction_rows * wrench).maxCoeff() / std::max(wrench(2), 1e-6) : 0.0;
+      double actual, slide;
+      realised(q_now, q, v_prev, actual, slide);
       const double short_by = std::max(p_.zmp_margin - actual, 0.0), slide_by = std::max(slide, 0.0);
       if (!have_best || short_by < best_short || (short_by == best_short && slide_by < best_slide)) {
         have_best = true;
@@ -384,6 +404,37 @@ class BalanceCore {
     to_world.bottomLeftCorner<3, 3>() = skew * rot;
     w = to_world * slope;
     w0 = to_world * (tau_g - slope * v_g);
+  }
+
+  // ZMP margin (m) and friction excess per newton of the step q_now -> q as realised (BalanceTracker._realised)
+  void realised(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, double& actual, double& slide) {
+    const double fps = p_.fps;
+    const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
+    const Eigen::Matrix<double, 6, 1> wrench = contact_wrench(q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
+    const Eigen::Vector2d zmp_k = zmp_of(wrench);
+    actual = (p_.offsets - p_.normals * zmp_k).minCoeff();
+    if (p_.share_offsets.size() > 0)
+      actual = std::min(actual, p_.zmp_margin + (p_.share_offsets - p_.share_normals * zmp_k).minCoeff());
+    slide = p_.friction_rows.rows() > 0 ? (p_.friction_rows * wrench).maxCoeff() / std::max(wrench(2), 1e-6) : 0.0;
+  }
+
+  // the equality-constrained optimum if it lies inside the bounds (QPSolver.equality_step)
+  bool equality_step(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
+                     const VectorXd& upper, VectorXd& v) const {
+    const int n = static_cast<int>(a.cols());
+    const VectorXd& w = p_.weights;
+    const VectorXd diag = w.array() + p_.regularisation;
+    const VectorXd target = (v_sec.array() * w.array() / diag.array()).matrix();
+    const VectorXd inv = diag.cwiseInverse();
+    MatrixXd gram = (a * inv.asDiagonal()) * a.transpose();
+    Eigen::LLT<MatrixXd> llt(gram);
+    if (llt.info() != Eigen::Success) return false;
+    v = target + inv.cwiseProduct(a.transpose() * llt.solve(b - a * target));
+    for (int i = 0; i < n; ++i) {
+      const double lo = std::isfinite(lower(i)) ? lower(i) : -kBig, hi = std::isfinite(upper(i)) ? upper(i) : kBig;
+      if (v(i) < lo || v(i) > hi) return false;
+    }
+    return true;
   }
 
   // rows R with R w <= 0: the ZMP `margin` inside the polygon, then the load-sharing half-planes
@@ -573,6 +624,30 @@ bp::tuple trajectory_dynamics(const pinocchio::Model& model, const MatrixXd& con
   return bp::make_tuple(v, acc, zmp, com);
 }
 
+// The kinematic floor of the benchmark, without Python in the loop: per configuration (N, nq), forward
+// kinematics with all joint Jacobians, frame placements, the CoM Jacobian and the given frames'
+// Jacobians (LOCAL). Returns the seconds spent.
+double kinematic_floor(const pinocchio::Model& model, const MatrixXd& configurations, const VectorXi& frames) {
+  pinocchio::Data data(model);
+  MatrixXd jac = MatrixXd::Zero(6, model.nv);
+  VectorXd q(model.nq);
+  const auto start = std::chrono::steady_clock::now();
+  double sink = 0.0;
+  for (Eigen::Index k = 0; k < configurations.rows(); ++k) {
+    q = configurations.row(k).transpose();
+    pinocchio::computeJointJacobians(model, data, q);
+    pinocchio::updateFramePlacements(model, data);
+    sink += pinocchio::jacobianCenterOfMass(model, data, false)(0, 0);
+    for (Eigen::Index f = 0; f < frames.size(); ++f) {
+      jac.setZero();
+      pinocchio::getFrameJacobian(model, data, frames(f), pinocchio::LOCAL, jac);
+      sink += jac(0, 0);
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return sink == sink ? seconds : seconds;  // sink keeps the work from being optimised away
+}
+
 }  // namespace
 
 BOOST_PYTHON_MODULE(_balance_native) {
@@ -633,6 +708,8 @@ BOOST_PYTHON_MODULE(_balance_native) {
   bp::scope().attr("pinocchio_version") = PINOCCHIO_VERSION;
   bp::scope().attr("eigenpy_version") = EIGENPY_VERSION;
   bp::scope().attr("proxsuite_version") = PROXSUITE_VERSION;
+  bp::def("kinematic_floor", &kinematic_floor, bp::args("model", "configurations", "frames"),
+          "Seconds for FK + joint Jacobians + CoM Jacobian + the frames' Jacobians over the configurations.");
   bp::def("trajectory_dynamics", &trajectory_dynamics, bp::args("model", "configurations", "fps", "z_ground"),
           "(v (N, nv), a (N, nv), zmp (N, 2), com (N, 3)) of configurations (N, nq) sampled at fps.");
 }
