@@ -6,13 +6,17 @@ Stages (single process, wall time with ``time.perf_counter``, best of ``repeat``
 * ``map``: calibration and chain decomposition;
 * ``smooth``: offline Kalman + RTS;
 * ``limit``: lead-in and safety limiter;
-* ``balance_qp`` / ``balance_pinv``: stabiliser + two-task IK per solver;
+* ``balance_qp`` / ``balance_pinv``: stabiliser + two-task IK per solver, on the compiled engine
+  (``ik.native``) when it is built; ``balance_qp_python``: the Python reference engine (the same
+  algorithm and result, for the speed-up);
 * ``evaluate``: multibody ZMP, CoM, fidelity and the summary of the result (timed inside convert);
 * ``write``: the NPZ trajectory file;
 * ``convert``: the whole job, read + ``retarget.convert`` (default solver) + write.
 
 The kinematic floor is what any IK needs at least, for the same frames: Pinocchio forward
-kinematics with all joint Jacobians, the CoM Jacobian and both sole frame Jacobians, per frame.
+kinematics with all joint Jacobians, the CoM Jacobian and both sole frame Jacobians, per frame --
+in a Python loop (``kinematic_floor``) and, with the compiled engine, in a C++ loop
+(``kinematic_floor_native``: Pinocchio alone, no interpreter).
 Ratios measured in the same run are robust to this machine being shared; absolute frames per
 second are not.
 """
@@ -41,6 +45,9 @@ class BenchResult:
     fps: dict[str, float] = field(default_factory=dict)
     floor_seconds: float = 0.0
     ratio_to_floor: float = 0.0
+    floor_native_seconds: float = 0.0
+    ratio_to_native_floor: float = 0.0
+    engine: str = "python"
     peak_rss_mib: float = 0.0
     scaling: dict[str, float] = field(default_factory=dict)
     stream: dict[str, float] = field(default_factory=dict)
@@ -139,12 +146,19 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
 
     t_limit, limited = _best(limiting, repeat)
     result = BenchResult(str(clip), robot_name, int(limited.positions.shape[0]))
+    from ik.native import balance_module
+
+    native = balance_module()
+    result.engine = "native" if native is not None else "python"
     balanced = None
-    for solver in ("qp", "pinv"):
-        t, balanced_s = _best(lambda s=solver: track(robot, limited.positions, limited.velocities, motion.fps,
-                                                     options=BalanceOptions(solver=s)), repeat)
-        result.seconds[f"balance_{solver}"] = t
-        if solver == "qp":
+    runs = [("qp", "auto", "balance_qp"), ("pinv", "auto", "balance_pinv")]
+    if native is not None:
+        runs.append(("qp", "python", "balance_qp_python"))
+    for solver, engine, key in runs:
+        t, balanced_s = _best(lambda s=solver, e=engine: track(robot, limited.positions, limited.velocities, motion.fps,
+                                                               options=BalanceOptions(solver=s, engine=e)), repeat)
+        result.seconds[key] = t
+        if key == "balance_qp":
             balanced = balanced_s
     t_convert, traj = _best(lambda: convert(motion, robot), repeat)
     tmp = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="retarget-bench-"))
@@ -157,6 +171,13 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
     result.floor_seconds = floor
     result.fps["kinematic_floor"] = result.frames / floor
     result.ratio_to_floor = result.seconds["convert"] / floor
+    if native is not None:
+        configurations = np.ascontiguousarray(balanced.configurations)
+        frames = np.array(list(robot.sole_frame_ids.values()), dtype=np.int32)
+        result.floor_native_seconds = min(native.kinematic_floor(robot.model, configurations, frames)
+                                          for _ in range(max(repeat, 3)))
+        result.fps["kinematic_floor_native"] = result.frames / result.floor_native_seconds
+        result.ratio_to_native_floor = result.seconds["convert"] / result.floor_native_seconds
     if scaling:
         long = loop_motion(motion, 10)
         t1, _ = _best(lambda: convert(motion, robot), 1)
@@ -171,14 +192,19 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
 
 def format_table(result: BenchResult) -> str:
     """Markdown table of a benchmark result."""
-    lines = [f"clip {result.clip}, robot {result.robot}, {result.frames} output frames",
+    lines = [f"clip {result.clip}, robot {result.robot}, {result.frames} output frames, balance engine {result.engine}",
              "", "| stage | seconds | frames/s |", "|---|---|---|"]
-    order = ["read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "evaluate", "write", "convert"]
+    order = ["read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "balance_qp_python", "evaluate", "write",
+             "convert"]
     for key in order:
         if key in result.seconds:
             lines.append(f"| {key} | {result.seconds[key]:.4f} | {result.fps[key]:.0f} |")
     lines.append(f"| kinematic floor (FK + Jacobians) | {result.floor_seconds:.4f} | {result.fps['kinematic_floor']:.0f} |")
-    lines += ["", f"whole conversion / kinematic floor: {result.ratio_to_floor:.1f}x",
+    if result.floor_native_seconds:
+        lines.append(f"| kinematic floor, C++ loop | {result.floor_native_seconds:.4f} | "
+                     f"{result.fps['kinematic_floor_native']:.0f} |")
+    lines += ["", f"whole conversion / kinematic floor: {result.ratio_to_floor:.1f}x"
+              + (f" (C++ floor: {result.ratio_to_native_floor:.1f}x)" if result.floor_native_seconds else ""),
               f"peak RSS: {result.peak_rss_mib:.0f} MiB"]
     if result.scaling:
         s = result.scaling

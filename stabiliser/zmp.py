@@ -54,14 +54,23 @@ def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
     return zmp_from_wrench(contact_wrench(model, data, q, v, a), z_ground)
 
 
-def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: float,
+                             engine: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Velocities and accelerations (N, nv) of a configuration trajectory (N, nq) on the manifold.
 
     Central differences inside, one-sided at the ends: v_k = (q_{k+1} (-) q_{k-1}) / 2dt,
     a_k = ((q_{k+1} (-) q_k) - (q_k (-) q_{k-1})) / dt^2 (velocities in the local frame of the base,
-    as Pinocchio expects).
+    as Pinocchio expects). ``engine``: ``"auto"`` uses the compiled loop (``ik.native``) for more
+    than three configurations when it is built; ``"python"`` never.
     """
     n = len(configurations)
+    if n > 3 and engine != "python":
+        from ik.native import balance_module
+
+        module = balance_module()
+        if module is not None:
+            v, a = module.finite_difference_motion(model, np.ascontiguousarray(configurations, dtype=float), float(fps))
+            return np.asarray(v), np.asarray(a)
     dt = 1.0 / fps
     steps = np.array([pin.difference(model, configurations[k], configurations[k + 1]) for k in range(n - 1)]) / dt
     if n == 1:
@@ -101,7 +110,7 @@ def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float
         v, a, zmp, com = module.trajectory_dynamics(model, configurations, float(fps), float(z_ground))
         return np.asarray(v), np.asarray(a), np.asarray(zmp), np.asarray(com)
     data = model.createData()
-    v, a = finite_difference_motion(model, configurations, fps)
+    v, a = finite_difference_motion(model, configurations, fps, engine="python")
     zmp = np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
                     for k in range(len(configurations))]).reshape(-1, 2)
     com = np.array([pin.centerOfMass(model, data, q) for q in configurations]).reshape(-1, 3)

@@ -586,6 +586,37 @@ VectorXd step_without_base(BalanceCore& core, const VectorXd& target, const Vect
   return core.step(target, velocity, nullptr);
 }
 
+// Velocities and accelerations (N, nv) of configurations (N, nq) (stabiliser.zmp.finite_difference_motion).
+void finite_differences(const pinocchio::Model& model, const MatrixXd& configurations, double fps, MatrixXd& v,
+                        MatrixXd& acc) {
+  const int n = static_cast<int>(configurations.rows());
+  const double dt = 1.0 / fps;
+  v = MatrixXd::Zero(n, model.nv);
+  acc = MatrixXd::Zero(n, model.nv);
+  if (n < 2) return;
+  MatrixXd steps(n - 1, model.nv);
+  for (int k = 0; k + 1 < n; ++k)
+    steps.row(k) = (pinocchio::difference(model, VectorXd(configurations.row(k).transpose()),
+                                          VectorXd(configurations.row(k + 1).transpose())) / dt).transpose();
+  v.row(0) = steps.row(0);
+  v.row(n - 1) = steps.row(n - 2);
+  for (int k = 1; k + 1 < n; ++k) {
+    v.row(k) = 0.5 * (steps.row(k - 1) + steps.row(k));
+    acc.row(k) = (steps.row(k) - steps.row(k - 1)) / dt;
+  }
+  if (n > 2) {
+    acc.row(0) = acc.row(1);
+    acc.row(n - 1) = acc.row(n - 2);
+  }
+}
+
+bp::tuple finite_difference_motion(const pinocchio::Model& model, const MatrixXd& configurations, double fps) {
+  if (configurations.cols() != model.nq) throw std::invalid_argument("configurations must have nq columns");
+  MatrixXd v, acc;
+  finite_differences(model, configurations, fps, v, acc);
+  return bp::make_tuple(v, acc);
+}
+
 // Velocities, accelerations (stabiliser.zmp.finite_difference_motion), multibody ZMP and CoM of a whole
 // trajectory: configurations (N, nq) at fps -> (v (N, nv), a (N, nv), zmp (N, 2), com (N, 3)).
 bp::tuple trajectory_dynamics(const pinocchio::Model& model, const MatrixXd& configurations, double fps,
@@ -593,25 +624,9 @@ bp::tuple trajectory_dynamics(const pinocchio::Model& model, const MatrixXd& con
   const int n = static_cast<int>(configurations.rows());
   if (configurations.cols() != model.nq) throw std::invalid_argument("configurations must have nq columns");
   if (n < 1) throw std::invalid_argument("an empty trajectory");
-  const double dt = 1.0 / fps;
   pinocchio::Data data(model);
-  MatrixXd v = MatrixXd::Zero(n, model.nv), acc = MatrixXd::Zero(n, model.nv), zmp(n, 2), com(n, 3);
-  if (n > 1) {
-    MatrixXd steps(n - 1, model.nv);
-    for (int k = 0; k + 1 < n; ++k)
-      steps.row(k) = (pinocchio::difference(model, VectorXd(configurations.row(k).transpose()),
-                                            VectorXd(configurations.row(k + 1).transpose())) / dt).transpose();
-    v.row(0) = steps.row(0);
-    v.row(n - 1) = steps.row(n - 2);
-    for (int k = 1; k + 1 < n; ++k) {
-      v.row(k) = 0.5 * (steps.row(k - 1) + steps.row(k));
-      acc.row(k) = (steps.row(k) - steps.row(k - 1)) / dt;
-    }
-    if (n > 2) {
-      acc.row(0) = acc.row(1);
-      acc.row(n - 1) = acc.row(n - 2);
-    }
-  }
+  MatrixXd v, acc, zmp(n, 2), com(n, 3);
+  finite_differences(model, configurations, fps, v, acc);
   for (int k = 0; k < n; ++k) {
     const VectorXd q = configurations.row(k).transpose();
     const VectorXd& tau = pinocchio::rnea(model, data, q, VectorXd(v.row(k).transpose()), VectorXd(acc.row(k).transpose()));
@@ -710,6 +725,8 @@ BOOST_PYTHON_MODULE(_balance_native) {
   bp::scope().attr("proxsuite_version") = PROXSUITE_VERSION;
   bp::def("kinematic_floor", &kinematic_floor, bp::args("model", "configurations", "frames"),
           "Seconds for FK + joint Jacobians + CoM Jacobian + the frames' Jacobians over the configurations.");
+  bp::def("finite_difference_motion", &finite_difference_motion, bp::args("model", "configurations", "fps"),
+          "(v (N, nv), a (N, nv)) of configurations (N, nq) sampled at fps.");
   bp::def("trajectory_dynamics", &trajectory_dynamics, bp::args("model", "configurations", "fps", "z_ground"),
           "(v (N, nv), a (N, nv), zmp (N, 2), com (N, 3)) of configurations (N, nq) sampled at fps.");
 }
