@@ -272,11 +272,7 @@ class BalanceTracker:
         v_prev = pin.difference(model, hist[-2], hist[-1]) * fps if len(hist) > 1 else np.zeros(model.nv)
         use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
         q_now = config.q.copy()
-        guess, offset = None, np.zeros(model.nv)
-        margin = opts.zmp_margin
-        fr = self._friction_rows
-        best = None                      # (score, q, result) of the best iterate
-        iterations = opts.zmp_iterations if use_zmp else 1
+        best = None                      # (score, q, result, margin) of the step taken
         if use_zmp:
             # probe: the step without the ZMP and friction rows, when it is the equality-constrained
             # optimum inside the bounds; if its realised wrench already meets them, they are inactive
@@ -291,8 +287,39 @@ class BalanceTracker:
                 if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
                     self.solver.accept(probe.velocity)
                     best = ((0.0, 0.0), q, probe, actual)
-                    iterations = 0
-        for _ in range(iterations):
+        if best is None:
+            best = self._sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp)
+            if use_zmp and (best[2].relaxed or best[0][0] > 1e-3):
+                # the imitation asks for more than the feet can give: coast instead (joints keep their
+                # current rates, the smallest change of momentum), unless that is no better
+                coast = v_sec.copy()
+                coast[robot.idx_v] = v_prev[robot.idx_v]
+                alt = self._sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp)
+                if (alt[2].relaxed, alt[0]) < (best[2].relaxed, best[0]):
+                    best = alt
+        _, q, result, actual = best
+        if use_zmp and actual < opts.zmp_margin - 1e-3:
+            self._margin_shortfalls += 1
+        self._relaxed_frames += int(result.relaxed)
+        config.update(q)
+        hist.append(q.copy())
+        self.com_history.append(config.com.copy())
+        if len(hist) > 3:
+            del hist[0]
+            del self.com_history[0]
+        return q
+
+
+    def _sequential_qp(self, a, b, v_sec, lower, upper, q_now, v_prev, use_zmp):
+        """The QP step with the ZMP and friction rows linearised and re-linearised about what was
+        realised (up to ``zmp_iterations`` times); returns the best iterate as
+        (score (margin shortfall, friction excess), q, SolverResult, ZMP margin)."""
+        opts, model, robot, config, fps, dt = self.opts, self.model, self.robot, self.config, self.fps, self.dt
+        guess, offset = None, np.zeros(model.nv)
+        margin = opts.zmp_margin
+        fr = self._friction_rows
+        best = None
+        for _ in range(opts.zmp_iterations if use_zmp else 1):
             if use_zmp:
                 w_lin, w0 = linearised_wrench(model, self._dyn, q_now, v_prev, dt, guess)
                 rows = np.vstack([zmp_rows(self.polygon, margin),
@@ -310,7 +337,7 @@ class BalanceTracker:
                 config.update(q)
                 q = _project_soles(model, config, self.soles, robot)
             if not use_zmp:
-                break
+                return (0.0, 0.0), q, result, np.inf
             v_eff = pin.difference(model, q_now, q) * fps
             actual, slide = self._realised(q_now, q, v_prev)
             score = (max(opts.zmp_margin - actual, 0.0), max(slide, 0.0))
@@ -324,19 +351,7 @@ class BalanceTracker:
             guess = 0.5 * (v_eff + (guess if guess is not None else v_prev))
             if actual < opts.zmp_margin:
                 margin = min(margin + (opts.zmp_margin - actual), 0.5 * float(np.max(self._offsets)))
-        if use_zmp and best is not None:
-            _, q, result, actual = best
-            if actual < opts.zmp_margin - 1e-3:
-                self._margin_shortfalls += 1
-        self._relaxed_frames += int(result.relaxed)
-        config.update(q)
-        hist.append(q.copy())
-        self.com_history.append(config.com.copy())
-        if len(hist) > 3:
-            del hist[0]
-            del self.com_history[0]
-        return q
-
+        return best
 
     def _realised(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> tuple[float, float]:
         """(ZMP margin m, friction excess per newton) of the step q_now -> q actually realised

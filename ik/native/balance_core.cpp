@@ -91,6 +91,20 @@ struct Solution {
   bool relaxed = false;
 };
 
+// one candidate step: ZMP margin shortfall (m), friction excess, configuration, solution, margin (m)
+struct Step {
+  double short_by = 0.0, slide_by = 0.0;
+  VectorXd q;
+  Solution result;
+  double actual = 0.0;
+  // (relaxed, shortfall, friction excess) compared lexicographically, as the Python tuples are
+  bool better_than(const Step& o) const {
+    if (result.relaxed != o.result.relaxed) return !result.relaxed;
+    if (short_by != o.short_by) return short_by < o.short_by;
+    return slide_by < o.slide_by;
+  }
+};
+
 pinocchio::SE3 se3_of(const Eigen::Matrix4d& m) {
   return pinocchio::SE3(Eigen::Matrix3d(m.topLeftCorner<3, 3>()), Eigen::Vector3d(m.topRightCorner<3, 1>()));
 }
@@ -182,23 +196,14 @@ class BalanceCore {
 
     const bool use_zmp = p_.use_qp && p_.zmp_margin > 0;
     const VectorXd q_now = q_;
-    std::optional<VectorXd> guess;
-    VectorXd offset = VectorXd::Zero(nv);
-    double margin = p_.zmp_margin;
-    const bool has_friction = p_.friction_rows.rows() > 0;
-    const double max_offset = p_.offsets.maxCoeff();
+    Step best;
     bool have_best = false;
-    double best_short = 0.0, best_slide = 0.0, best_actual = 0.0;
-    VectorXd best_q;
-    Solution best_result, result;
-    VectorXd q;
-    int iterations = use_zmp ? std::max(p_.zmp_iterations, 1) : 1;
     if (use_zmp) {
       // probe: the equality-constrained optimum inside the bounds, without the ZMP/friction rows; if
       // its realised wrench meets them they are inactive and no linearisation is needed
       VectorXd v_probe;
       if (equality_step(a, b, v_sec, lower, upper, v_probe)) {
-        q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
+        VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
         if (p_.sole_projection) {
           update(q);
           q = project_soles();
@@ -209,68 +214,23 @@ class BalanceCore {
           warm_ = v_probe;
           has_warm_ = true;
           have_best = true;
-          best_q = q;
-          best_result = {v_probe, false};
-          best_actual = actual;
-          iterations = 0;
+          best = {0.0, 0.0, q, {v_probe, false}, actual};
         }
       }
     }
-    for (int it = 0; it < iterations; ++it) {
-      if (use_zmp) {
-        MatrixXd w_lin;
-        VectorXd w0;
-        linearised_wrench(q_now, v_prev, guess ? *guess : v_prev, w_lin, w0);
-        MatrixXd rows = wrench_rows(margin);
-        MatrixXd g = rows * w_lin;
-        VectorXd h = -rows * w0 - g * offset;
-        MatrixXd g_all = g;
-        VectorXd h_all = h;
-        int n_zmp = static_cast<int>(g.rows());
-        if (has_friction) {
-          MatrixXd g2 = p_.friction_rows * w_lin;
-          VectorXd h2 = -p_.friction_rows * w0 - g2 * offset;
-          g_all.conservativeResize(g.rows() + g2.rows(), nv);
-          g_all.bottomRows(g2.rows()) = g2;
-          h_all.conservativeResize(h.size() + h2.size());
-          h_all.tail(h2.size()) = h2;
-        }
-        result = qp_solve(a, b, v_sec, lower, upper, 3, &g_all, &h_all, n_zmp, has_friction);
-      } else if (p_.use_qp) {
-        result = qp_solve(a, b, v_sec, lower, upper, 3, nullptr, nullptr, 0, false);
-      } else {
-        result.v = v_sec + damped_solve(a, b - a * v_sec, p_.pinv_damping);
-        result.relaxed = false;
+    if (!have_best) {
+      best = sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp);
+      if (use_zmp && (best.result.relaxed || best.short_by > 1e-3)) {
+        // the imitation asks for more than the feet can give: coast (joints keep their rates)
+        VectorXd coast = v_sec;
+        for (int j = 0; j < nj; ++j) coast(p_.idx_v(j)) = v_prev(p_.idx_v(j));
+        Step alt = sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp);
+        if (alt.better_than(best)) best = alt;
       }
-      q = pinocchio::integrate(model_, q_now, VectorXd(result.v * dt));
-      if (p_.sole_projection) {
-        update(q);
-        q = project_soles();
-      }
-      if (!use_zmp) break;
-      VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-      double actual, slide;
-      realised(q_now, q, v_prev, actual, slide);
-      const double short_by = std::max(p_.zmp_margin - actual, 0.0), slide_by = std::max(slide, 0.0);
-      if (!have_best || short_by < best_short || (short_by == best_short && slide_by < best_slide)) {
-        have_best = true;
-        best_short = short_by;
-        best_slide = slide_by;
-        best_q = q;
-        best_result = result;
-        best_actual = actual;
-      }
-      if (result.relaxed || (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3)) break;
-      // sequential QP: re-linearise about what was realised; tighten the margin by what was missed
-      offset = v_eff - result.v;
-      guess = VectorXd(0.5 * (v_eff + (guess ? *guess : v_prev)));
-      if (actual < p_.zmp_margin) margin = std::min(margin + (p_.zmp_margin - actual), 0.5 * max_offset);
     }
-    if (use_zmp && have_best) {
-      q = best_q;
-      result = best_result;
-      if (best_actual < p_.zmp_margin - 1e-3) ++margin_shortfalls_;
-    }
+    const VectorXd q = best.q;
+    const Solution result = best.result;
+    if (use_zmp && best.actual < p_.zmp_margin - 1e-3) ++margin_shortfalls_;
     relaxed_frames_ += result.relaxed ? 1 : 0;
     update(q);
     history_.push_back(q_);
@@ -404,6 +364,69 @@ class BalanceCore {
     to_world.bottomLeftCorner<3, 3>() = skew * rot;
     w = to_world * slope;
     w0 = to_world * (tau_g - slope * v_g);
+  }
+
+  // the best iterate of the sequential QP (BalanceTracker._sequential_qp)
+  Step sequential_qp(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
+                     const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp) {
+    const int nv = model_.nv;
+    const double fps = p_.fps, dt = dt_;
+    std::optional<VectorXd> guess;
+    VectorXd offset = VectorXd::Zero(nv);
+    double margin = p_.zmp_margin;
+    const bool has_friction = p_.friction_rows.rows() > 0;
+    const double max_offset = p_.offsets.maxCoeff();
+    bool have_best = false;
+    Step best;
+    Solution result;
+    const int iterations = use_zmp ? std::max(p_.zmp_iterations, 1) : 1;
+    for (int it = 0; it < iterations; ++it) {
+      if (use_zmp) {
+        MatrixXd w_lin;
+        VectorXd w0;
+        linearised_wrench(q_now, v_prev, guess ? *guess : v_prev, w_lin, w0);
+        MatrixXd rows = wrench_rows(margin);
+        MatrixXd g = rows * w_lin;
+        VectorXd h = -rows * w0 - g * offset;
+        MatrixXd g_all = g;
+        VectorXd h_all = h;
+        const int n_zmp = static_cast<int>(g.rows());
+        if (has_friction) {
+          MatrixXd g2 = p_.friction_rows * w_lin;
+          VectorXd h2 = -p_.friction_rows * w0 - g2 * offset;
+          g_all.conservativeResize(g.rows() + g2.rows(), nv);
+          g_all.bottomRows(g2.rows()) = g2;
+          h_all.conservativeResize(h.size() + h2.size());
+          h_all.tail(h2.size()) = h2;
+        }
+        result = qp_solve(a, b, v_sec, lower, upper, 3, &g_all, &h_all, n_zmp, has_friction);
+      } else if (p_.use_qp) {
+        result = qp_solve(a, b, v_sec, lower, upper, 3, nullptr, nullptr, 0, false);
+      } else {
+        result.v = v_sec + damped_solve(a, b - a * v_sec, p_.pinv_damping);
+        result.relaxed = false;
+      }
+      VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(result.v * dt));
+      if (p_.sole_projection) {
+        update(q);
+        q = project_soles();
+      }
+      if (!use_zmp) return {0.0, 0.0, q, result, std::numeric_limits<double>::infinity()};
+      const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
+      double actual, slide;
+      realised(q_now, q, v_prev, actual, slide);
+      const double short_by = std::max(p_.zmp_margin - actual, 0.0), slide_by = std::max(slide, 0.0);
+      if (!have_best || short_by < best.short_by || (short_by == best.short_by && slide_by < best.slide_by)) {
+        have_best = true;
+        best = {short_by, slide_by, q, result, actual};
+      }
+      if (result.relaxed || (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3)) break;
+      // sequential QP: re-linearise about what was realised; tighten the margin by what was missed
+      offset = v_eff - result.v;
+      guess = VectorXd(0.5 * (v_eff + (guess ? *guess : v_prev)));
+      if (actual < p_.zmp_margin) margin = std::min(margin + (p_.zmp_margin - actual), 0.5 * max_offset);
+    }
+    return best;
   }
 
   // ZMP margin (m) and friction excess per newton of the step q_now -> q as realised (BalanceTracker._realised)
