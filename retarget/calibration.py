@@ -194,19 +194,34 @@ def resolve_reference(motion: HumanMotion, reference: int | str = "first") -> in
     return k
 
 
-def anatomical_rotations(motion: HumanMotion, reference: int = 0) -> dict[str, np.ndarray]:
-    """Anatomical world orientations (N, 3, 3) of every segment that can be calibrated.
+def anatomical_offsets(motion: HumanMotion, reference: int = 0) -> dict[str, np.ndarray]:
+    """Rest offsets (3, 3) ``C = R_source(ref)^T A(ref)`` of every segment that can be calibrated."""
+    pos_ref = {s: motion.positions[reference, i] for i, s in enumerate(motion.segments)}
+    frames = reference_frames(pos_ref)
+    if not frames:
+        return {}
+    names = list(frames)
+    r_ref = Rotation.from_quat(motion.orientations[reference, [motion.index(s) for s in names]]).as_matrix()
+    return {seg: r_ref[i].T @ frames[seg] for i, seg in enumerate(names)}
+
+
+def anatomical_rotations(motion: HumanMotion, reference: int = 0, start: int = 0, stop: int | None = None,
+                         offsets: dict[str, np.ndarray] | None = None,
+                         segments: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Anatomical world orientations (M, 3, 3) of every segment that can be calibrated.
 
     Args:
         motion: the captured motion (its own segment frames).
         reference: index of the calibration frame.
+        start, stop: the frames wanted (default: all), so long clips can be done in chunks.
+        offsets: :func:`anatomical_offsets` of the reference, when already computed.
+        segments: only these segments (default: all that can be calibrated).
     """
-    pos_ref = {s: motion.positions[reference, i] for i, s in enumerate(motion.segments)}
-    frames = reference_frames(pos_ref)
-    out = {}
-    for seg, a_ref in frames.items():
-        i = motion.index(seg)
-        r_src = Rotation.from_quat(motion.orientations[:, i]).as_matrix()
-        offset = r_src[reference].T @ a_ref
-        out[seg] = r_src @ offset
-    return out
+    offsets = anatomical_offsets(motion, reference) if offsets is None else offsets
+    stop = motion.n_frames if stop is None else stop
+    names = [seg for seg in offsets if segments is None or seg in segments]
+    if not names:
+        return {}
+    quats = motion.orientations[start:stop][:, [motion.index(seg) for seg in names]]       # (M, S, 4)
+    r_src = Rotation.from_quat(quats.reshape(-1, 4)).as_matrix().reshape(quats.shape[0], len(names), 3, 3)
+    return {seg: r_src[:, i] @ offsets[seg] for i, seg in enumerate(names)}

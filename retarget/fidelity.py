@@ -85,8 +85,17 @@ def compare(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[
         descriptor -> {"mean": deg, "p95": deg, "frames": count}, plus "arm" and "overall" summaries
         (pooled over frames of their descriptors).
     """
+    return report(errors(human, robot))
+
+
+def errors(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-frame descriptor errors (M,) in degrees (azimuths: only frames where both arms are raised).
+
+    Frame by frame, so a long clip can be compared in chunks: concatenate the chunks' errors per
+    descriptor, then :func:`report`.
+    """
     dh, dr = descriptors(human), descriptors(robot)
-    errors: dict[str, np.ndarray] = {}
+    out: dict[str, np.ndarray] = {}
     for name in dh.keys() & dr.keys():
         err = np.abs(dh[name] - dr[name])
         if name.endswith("azimuth"):
@@ -94,12 +103,17 @@ def compare(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[
             side = name.split("_")[0]
             ok = (dh[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION) & (dr[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION)
             err = err[ok]
-        errors[name] = err
-    report = {name: _stats(err) for name, err in sorted(errors.items())}
+        out[name] = err
+    return out
+
+
+def report(errors: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """The statistics of :func:`compare` from descriptor errors (:func:`errors`)."""
+    out = {name: _stats(err) for name, err in sorted(errors.items())}
     arm = [errors[n] for n in ARM_DESCRIPTORS if n in errors]
-    report["arm"] = _stats(np.concatenate(arm) if arm else np.zeros(0))
-    report["overall"] = _stats(np.concatenate(list(errors.values())) if errors else np.zeros(0))
-    return report
+    out["arm"] = _stats(np.concatenate(arm) if arm else np.zeros(0))
+    out["overall"] = _stats(np.concatenate(list(errors.values())) if errors else np.zeros(0))
+    return out
 
 
 def _stats(err: np.ndarray) -> dict[str, float]:
@@ -118,11 +132,80 @@ def robot_landmarks(robot, configurations: np.ndarray) -> dict[str, np.ndarray]:
     import pinocchio as pin
 
     model = robot.model
-    data = model.createData()
     ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
+    placed = joint_placements(model, configurations, list(ids.values()))
+    if placed is not None:
+        return {lm: placed[1][jid] for lm, jid in ids.items()}
+    data = model.createData()
     out = {lm: np.empty((len(configurations), 3)) for lm in ids}
     for k, q in enumerate(configurations):
         pin.forwardKinematics(model, data, q)
         for lm, jid in ids.items():
             out[lm][k] = data.oMi[jid].translation
+    return out
+
+
+_AXIS = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+def joint_placements(model, configurations: np.ndarray, joint_ids) -> tuple[dict, dict] | None:
+    """World placements of some joints over all frames at once (batched forward kinematics).
+
+    Args:
+        model: a Pinocchio model whose joints are a free flyer (or a fixed base) and revolute
+            joints about x, y or z.
+        configurations: (N, nq).
+        joint_ids: the joints wanted (their ancestors are computed too).
+
+    Returns:
+        (rotations, translations): joint id -> (N, 3, 3), (N, 3), world frame; or None when the
+        model has other joint types (then use Pinocchio frame by frame). Equal to Pinocchio's
+        ``data.oMi`` to rounding.
+    """
+    qs = np.asarray(configurations, dtype=float)
+    n = qs.shape[0]
+    need: set[int] = set()
+    for jid in joint_ids:
+        while jid > 0 and jid not in need:
+            need.add(jid)
+            jid = model.parents[jid]
+    rot: dict[int, np.ndarray] = {0: np.broadcast_to(np.eye(3), (n, 3, 3))}
+    pos: dict[int, np.ndarray] = {0: np.zeros((n, 3))}
+    for jid in sorted(need):
+        joint = model.joints[jid]
+        kind = joint.shortname()
+        parent = model.parents[jid]
+        placement = model.jointPlacements[jid]
+        r_parent = rot[parent]
+        p = _apply(r_parent, placement.translation, pos[parent])
+        r = r_parent if np.array_equal(placement.rotation, np.eye(3)) else r_parent @ placement.rotation
+        if kind == "JointModelFreeFlyer":
+            i = joint.idx_q
+            x, y, z, w = (qs[:, i + 3 + c] for c in range(4))
+            local = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                              np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                              np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+            p = p + np.einsum("nij,nj->ni", r, qs[:, i:i + 3])
+            r = r @ local
+        elif kind in _AXIS:
+            a = _AXIS[kind]
+            b, c = (a + 1) % 3, (a + 2) % 3
+            angle = qs[:, joint.idx_q]
+            cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+            r = np.array(r, copy=True)
+            col_b, col_c = r[:, :, b].copy(), r[:, :, c]
+            r[:, :, b] = col_b * cos + col_c * sin
+            r[:, :, c] = col_c * cos - col_b * sin
+        else:
+            return None
+        rot[jid], pos[jid] = r, p
+    return rot, pos
+
+
+def _apply(r: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """p + r @ t for rotations (N, 3, 3), a fixed vector t (3,) and points p (N, 3)."""
+    out = p.copy()
+    for c in range(3):
+        if t[c] != 0.0:
+            out += r[:, :, c] * t[c]
     return out

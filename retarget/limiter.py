@@ -89,15 +89,65 @@ class Limiter:
         """Move towards ``target`` (J,) for one frame; returns (angles, velocities) (J,)."""
         lo, hi, vmax = self.limits.lower, self.limits.upper, self.limits.velocity
         q = self.position
+        mn, mx = np.minimum, np.maximum                       # np.clip's arithmetic, less call overhead
         v = (np.asarray(target, dtype=float) - q) / self.dt
-        up_room = np.clip((hi - q) / self.zone, 0.0, 1.0) * vmax
-        down_room = np.clip((q - lo) / self.zone, 0.0, 1.0) * vmax
-        v_lim = np.clip(np.clip(v, -down_room, up_room), -vmax, vmax)
-        q_new = np.clip(q + v_lim * self.dt, lo, hi)
+        up_room = mn(mx((hi - q) / self.zone, 0.0), 1.0) * vmax
+        down_room = mn(mx((q - lo) / self.zone, 0.0), 1.0) * vmax
+        v_lim = mn(mx(v, -down_room), up_room)         # the rooms lie in [0, vmax]: so does v_lim
+        q_new = mn(mx(q + v_lim * self.dt, lo), hi)
         self.limited_frames += (np.abs(q_new - target) > 1e-9) & (np.abs(v - v_lim) > 1e-9)
         velocity = (q_new - q) / self.dt
         self.position = q_new
         return q_new.copy(), velocity
+
+    def run(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` over frames (M, J); returns (angles, velocities) (M, J).
+
+        Most frames leave each joint in one of two simple states, tested for a window of frames
+        at once: free (the speed asked for is inside what the limits allow, with a margin: the
+        angle is the target, the velocity the targets' difference; each frame judged from the
+        previous target) or pinned (at a position limit with the target beyond it: the angle stays,
+        the frame counts as limited). Windows run up to the first frame where a joint is in
+        neither; that frame and a few after it are stepped one by one. Equal to stepping every
+        frame to rounding (1e-15 rad), with the same limited-frame counts (tests/test_limiter.py).
+        """
+        targets = np.asarray(targets, dtype=float)
+        m = targets.shape[0]
+        out = np.empty_like(targets)
+        vel = np.empty_like(targets)
+        lo, hi, vmax, zone, dt = self.limits.lower, self.limits.upper, self.limits.velocity, self.zone, self.dt
+        margin = 1e-9 * (1.0 + vmax)
+        k, window, stepped, patience = 0, 32, 0, 8
+        while k < m:
+            if stepped:
+                out[k], vel[k] = self.step(targets[k])
+                k, stepped = k + 1, stepped - 1
+                continue
+            stop = min(m, k + window)
+            q = self.position
+            at_lo, at_hi = q == lo, q == hi
+            pinned = at_lo | at_hi
+            t = targets[k:stop]
+            prev = np.concatenate([q[None], t[:-1]])
+            v = (t - prev) / dt
+            up_room = np.minimum(np.maximum((hi - prev) / zone, 0.0), 1.0) * vmax
+            down_room = np.minimum(np.maximum((prev - lo) / zone, 0.0), 1.0) * vmax
+            free = (v < up_room - margin) & (v > margin - down_room) & (t < hi - margin) & (t > lo + margin)
+            ok = np.where(at_lo, t < lo - margin, np.where(at_hi, t > hi + margin, free)).all(axis=1)
+            blocked = np.flatnonzero(~ok)
+            end = k + (int(blocked[0]) if blocked.size else stop - k)
+            if end > k:
+                out[k:end] = np.where(pinned, q, t[:end - k])
+                vel[k:end] = np.where(pinned, 0.0, v[:end - k])
+                self.limited_frames += pinned * (end - k)
+                self.position = out[end - 1].copy()
+                window = min(2 * window, 4096) if end == stop else max(32, 2 * (end - k))
+                patience = 8
+            else:
+                # limits at work: frame by frame for a while (longer after each failed test)
+                stepped, window, patience = patience, 32, min(2 * patience, 512)
+            k = end
+        return out, vel
 
 
 def limit(targets: np.ndarray, fps: float, limits: JointLimits, zone: float = DEFAULT_ZONE,
@@ -111,6 +161,19 @@ def limit(targets: np.ndarray, fps: float, limits: JointLimits, zone: float = DE
         zone: deceleration zone width, rad.
         start: (J,) angles at frame 0 (default: the first target, clamped into the limits).
     """
+    targets = np.asarray(targets, dtype=float)
+    limiter = Limiter(targets[0] if start is None else start, fps, limits, zone)
+    limiter.limited_frames += np.abs(limiter.position - targets[0]) > 1e-12
+    out = np.empty_like(targets)
+    vel = np.zeros_like(targets)
+    out[0] = limiter.position
+    out[1:], vel[1:] = limiter.run(targets[1:])
+    return LimitedJoints(out, vel, limiter.limited_frames.copy())
+
+
+def _limit_loop(targets: np.ndarray, fps: float, limits: JointLimits, zone: float = DEFAULT_ZONE,
+                start: np.ndarray | None = None) -> LimitedJoints:
+    """:func:`limit` frame by frame (:meth:`Limiter.step`): the reference the tests compare with."""
     targets = np.asarray(targets, dtype=float)
     limiter = Limiter(targets[0] if start is None else start, fps, limits, zone)
     limiter.limited_frames += np.abs(limiter.position - targets[0]) > 1e-12

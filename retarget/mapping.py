@@ -18,10 +18,15 @@ Decomposition:
   nearest the previous frame (the first frame: the one inside the joint limits, nearest neutral).
 Axes that cannot represent the rotation (consecutive parallel axes) are a :class:`ProfileError`
 naming the chain.
+
+Speed: :func:`decompose` is batched over frames, the frame-to-frame branch choice included
+(:func:`_continuous`); a live stream decomposes one frame at a time with
+:class:`FrameDecomposer`, the same steps in scalar arithmetic.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,6 +166,8 @@ def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iteratio
     """Gauss-Newton on the geodesic error ||log(R(delta)^T R)|| (delta: (N, k) relative angles)."""
     delta = delta.copy()
     k = len(axes)
+    if k == 2:
+        return _refine_pair(rotations, axes, delta, iterations)
     for _ in range(iterations):
         mats = [axis_angle_matrix(axes[i], delta[:, i]) for i in range(k)]
         current = np.broadcast_to(np.eye(3), rotations.shape).copy()
@@ -176,6 +183,28 @@ def _refine(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iteratio
         # normal equations of the (3 x k) least-squares step, k <= 2 here
         jtj = np.einsum("nik,nil->nkl", jac, jac) + 1e-12 * np.eye(k)
         step = np.linalg.solve(jtj, np.einsum("nik,ni->nk", jac, residual)[..., None])[..., 0]
+        delta += step
+        if np.max(np.abs(step)) < 1e-9:
+            break
+    return delta
+
+
+def _refine_pair(rotations: np.ndarray, axes: np.ndarray, delta: np.ndarray, iterations: int) -> np.ndarray:
+    """:func:`_refine` for two joints: the same Gauss-Newton steps, the 2 x 2 normal equations
+    solved in closed form (the Jacobian columns: ``R_2^T axis_1`` and ``axis_2``)."""
+    a0, a1 = axes
+    g11 = a1 @ a1 + 1e-12
+    for _ in range(iterations):
+        m0 = axis_angle_matrix(a0, delta[:, 0])
+        m1 = axis_angle_matrix(a1, delta[:, 1])
+        residual = log3(np.swapaxes(m0 @ m1, -1, -2) @ rotations)
+        j0 = np.einsum("nji,j->ni", m1, a0)
+        g00 = np.sum(j0 * j0, axis=-1) + 1e-12
+        g01 = j0 @ a1
+        r0 = np.sum(j0 * residual, axis=-1)
+        r1 = residual @ a1
+        det = g00 * g11 - g01 * g01
+        step = np.stack([(g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det], axis=-1)
         delta += step
         if np.max(np.abs(step)) < 1e-9:
             break
@@ -219,7 +248,131 @@ def _continuous(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | 
     Each candidate is shifted by multiples of 2 pi to lie near the previous frame (the first frame:
     near the middle of the limits); a candidate outside the joint limits costs more than any
     distance, so a solution inside the limits wins when there is one.
+
+    The recursion is sequential (each frame's pick depends on the previous pick); it is run batched
+    over frames. Each branch, relabelled to follow its solution continuously
+    (:func:`_track_branches`), is unwrapped from the first frame with integer 2 pi turn counts
+    (cumulative sums); one vectorised pick (:func:`_pick`) gives, for every frame, what it would
+    pick were its predecessor on that continuation (computed once per continuation and turn count
+    met). While the result is on a continuation, those picks are the result, up to and including
+    the frame whose pick leaves it (a branch switch), found by a binary search; off every
+    continuation, a window is swept from a guess and confirmed up to its first mismatch. Python work is per branch switch, not per frame. The
+    result equals the frame-by-frame loop (:func:`_continuous_loop`) to rounding (1e-15 rad;
+    tests/test_mapping.py).
     """
+    n_branch, n, k = branches.shape
+    lo = chain.lower - chain.neutral
+    hi = chain.upper - chain.neutral
+    mid = 0.5 * (lo + hi)
+    out = np.empty((n, k))
+    if n == 0:
+        return out + chain.neutral
+    have_prev = previous is not None
+    prev = np.asarray(previous, dtype=float) - chain.neutral if have_prev else np.zeros(k)
+    out[0] = _pick(branches[:, :1], (prev if have_prev else mid)[None], prev[None], lo, hi, anchored=have_prev)[0]
+    two_pi = 2.0 * np.pi
+    # each tracked branch followed continuously from the first frame (integer turn counts)
+    tracked = _track_branches(branches)
+    turns = np.round((out[0] - tracked[:, 0]) / two_pi)
+    steps = np.round((tracked[:, :-1] - tracked[:, 1:]) / two_pi)
+    follow = tracked + two_pi * np.concatenate([turns[:, None], turns[:, None] + np.cumsum(steps, axis=1)], axis=1)
+    # continuation (branch, extra turns) -> (first frame, what every later frame would pick were
+    # its predecessor on that continuation, the frames whose pick leaves it)
+    known: dict[tuple, tuple[int, np.ndarray, np.ndarray]] = {}
+    t0, window = 0, 64
+    while t0 < n - 1:
+        extra = np.round((out[t0] - follow[:, t0]) / two_pi)
+        on = np.flatnonzero(np.all(np.abs(follow[:, t0] + two_pi * extra - out[t0]) <= 1e-9, axis=-1))
+        key = (int(on[0]), tuple(extra[on[0]].astype(int))) if on.size else None
+        if key is not None and (key in known or len(known) < 8):
+            if key not in known:
+                f = follow[key[0], t0:] + two_pi * extra[key[0]]
+                p = _pick(branches[:, t0 + 1:], f[:-1], f[:-1], lo, hi)
+                known[key] = (t0, p, np.flatnonzero(np.any(np.abs(p - f[1:]) > 1e-9, axis=-1)) + 1 + t0)
+            first, p, leaves = known[key]
+            # on a continuation: its picks hold up to and including the frame that leaves it
+            j = np.searchsorted(leaves, t0 + 1)
+            end = int(leaves[j]) if j < leaves.size else n - 1
+            out[t0 + 1:end + 1] = p[t0 - first:end - first]
+            t0 = end
+            continue
+        # off every continuation (branches too close to tell apart, or too many turn counts):
+        # sweep a window from a guess that follows the nearest branch from out[t0]
+        stop = min(n, t0 + 1 + window)
+        branch = int(np.argmin(_gap(tracked[:, t0], out[t0])))
+        x = tracked[branch, t0:stop]
+        start = np.round((out[t0] - x[0]) / two_pi)
+        guess = x[1:] + two_pi * (start + np.cumsum(np.round((x[:-1] - x[1:]) / two_pi), axis=0))
+        anchors = np.concatenate([out[t0:t0 + 1], guess[:-1]])
+        picked = _pick(branches[:, t0 + 1:stop], anchors, anchors, lo, hi)
+        bad = np.flatnonzero(np.any(np.abs(picked - guess) > 1e-9, axis=-1))
+        m = int(bad[0]) if bad.size else picked.shape[0] - 1
+        out[t0 + 1:t0 + 2 + m] = picked[:m + 1]              # right up to the first mismatch
+        t0 += 1 + m
+        window = 64 if bad.size else min(2 * window, 16384)
+    return out + chain.neutral
+
+
+def _gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """L1 distance (...,) between angle vectors (..., k), each component taken modulo 2 pi."""
+    return np.sum(np.abs(np.mod(a - b + np.pi, 2.0 * np.pi) - np.pi), axis=-1)
+
+
+def _track_branches(branches: np.ndarray) -> np.ndarray:
+    """Branches relabelled to follow each solution continuously (a guess for :func:`_continuous`).
+
+    The two Davenport branches swap labels where a smooth path crosses their meeting point (the
+    middle angle crossing ``phi``); a label swap between frames is assumed where the crossed
+    pairing is nearer (angles compared modulo 2 pi) than the straight one.
+
+    Returns:
+        (B, N, k) the branches, relabelled frame by frame (B = 1: unchanged).
+    """
+    if branches.shape[0] != 2 or branches.shape[1] < 2:
+        return branches
+    x0, x1 = branches[0], branches[1]
+    straight = _gap(x0[1:], x0[:-1]) + _gap(x1[1:], x1[:-1])
+    crossed = _gap(x0[1:], x1[:-1]) + _gap(x1[1:], x0[:-1])
+    flip = (np.concatenate([[0], np.cumsum(crossed < straight)]) % 2).astype(bool)[:, None]
+    return np.stack([np.where(flip, x1, x0), np.where(flip, x0, x1)])
+
+
+def _pick(branches: np.ndarray, anchor: np.ndarray, prev: np.ndarray, lo: np.ndarray,
+          hi: np.ndarray, anchored: bool = True) -> np.ndarray:
+    """The continuity pick for T frames at once, each given its own predecessor.
+
+    Args:
+        branches: (B, T, k) candidate relative angles; anchor: (T, k) where each frame's candidates
+            are wrapped to; prev: (T, k) the predecessor the distance is measured from.
+        lo, hi: (k,) relative limits.
+        anchored: the anchor is the predecessor (every frame but an unprimed first one).
+
+    Returns:
+        (T, k) the picked angles.
+
+    When anchored, the candidates one turn away are scored only on frames where no unshifted
+    candidate is inside the limits: wrapped within pi of the predecessor, an unshifted candidate
+    is nearer than any shifted one (at least pi away per joint), so only the limits can make a
+    shifted one win.
+    """
+    cands = wrap_near(branches, anchor[None])                                  # (B, T, k)
+    violation = np.sum(np.maximum(np.maximum(cands - hi, lo - cands), 0.0), axis=-1)
+    cost = 1e3 * violation + np.sum(np.abs(cands - prev[None]), axis=-1)      # (B, T)
+    best = np.argmin(cost, axis=0)
+    picked = np.take_along_axis(cands, best[None, :, None], axis=0)[0]
+    outside = np.flatnonzero(np.take_along_axis(violation, best[None], axis=0)[0] > 0.0) if anchored \
+        else np.arange(cands.shape[1])
+    if outside.size:
+        c = cands[:, outside]
+        shifted = np.concatenate([c, c + 2 * np.pi, c - 2 * np.pi])          # (3B, M, k)
+        v = np.sum(np.maximum(np.maximum(shifted - hi, lo - shifted), 0.0), axis=-1)
+        full = 1e3 * v + np.sum(np.abs(shifted - prev[None, outside]), axis=-1)
+        picked[outside] = np.take_along_axis(shifted, np.argmin(full, axis=0)[None, :, None], axis=0)[0]
+    return picked
+
+
+def _continuous_loop(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | None = None) -> np.ndarray:
+    """The frame-by-frame reference of :func:`_continuous` (tests check the batched one against it)."""
     n_branch, n, k = branches.shape
     lo = chain.lower - chain.neutral
     hi = chain.upper - chain.neutral
@@ -241,3 +394,198 @@ def _continuous(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | 
         out[t] = shifted[int(np.argmin(c))]
         prev = out[t]
     return out + chain.neutral
+
+
+# ---------------------------------------------------------------------------------------------
+# One frame at a time (live streams): the same decomposition in scalar arithmetic
+# ---------------------------------------------------------------------------------------------
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross3(a, b) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _quat(r) -> tuple[float, float, float, float]:
+    """:func:`retarget.rotations.matrix_to_quat` of one row-major flat matrix (9,) (x, y, z, w; w >= 0)."""
+    m00, m11, m22 = r[0], r[4], r[8]
+    c0, c1, c2, c3 = 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22
+    best, big = 0, c0                                   # np.argmax: the first largest
+    if c1 > big:
+        best, big = 1, c1
+    if c2 > big:
+        best, big = 2, c2
+    if c3 > big:
+        best, big = 3, c3
+    s = 2.0 * math.sqrt(big if big > 1e-300 else 1e-300)
+    if best == 0:
+        q0, q1, q2, q3 = s / 4, (r[1] + r[3]) / s, (r[2] + r[6]) / s, (r[7] - r[5]) / s
+    elif best == 1:
+        q0, q1, q2, q3 = (r[1] + r[3]) / s, s / 4, (r[5] + r[7]) / s, (r[2] - r[6]) / s
+    elif best == 2:
+        q0, q1, q2, q3 = (r[2] + r[6]) / s, (r[5] + r[7]) / s, s / 4, (r[3] - r[1]) / s
+    else:
+        q0, q1, q2, q3 = (r[7] - r[5]) / s, (r[2] - r[6]) / s, (r[3] - r[1]) / s, s / 4
+    if q3 < 0:
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    norm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return (q0 / norm, q1 / norm, q2 / norm, q3 / norm)
+
+
+def _angle_about(axis, a, b) -> float:
+    return math.atan2(_dot(_cross3(a, b), axis), _dot(a, b) - _dot(a, axis) * _dot(b, axis))
+
+
+def _wrap(angle: float, reference: float) -> float:
+    return reference + (angle - reference + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class _Axis:
+    """One joint axis with what the scalar steps need: the cross-product matrix K and K^2 (flat)."""
+
+    def __init__(self, axis: np.ndarray):
+        axis = np.asarray(axis, dtype=float)
+        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        self.v = tuple(float(x) for x in axis)
+        self.k = tuple(float(x) for x in k.ravel())
+        self.k2 = tuple(float(x) for x in (k @ k).ravel())
+
+    def matrix(self, angle: float) -> tuple[float, ...]:
+        """:func:`retarget.rotations.axis_angle_matrix` (flat (9,)): I + sin K + (1 - cos) K^2."""
+        s, c1 = math.sin(angle), 1.0 - math.cos(angle)
+        k, k2 = self.k, self.k2          # K's diagonal is zero: 1 + s 0 = 1 and 0 + x = x exactly
+        return (1.0 + c1 * k2[0], s * k[1] + c1 * k2[1], s * k[2] + c1 * k2[2],
+                s * k[3] + c1 * k2[3], 1.0 + c1 * k2[4], s * k[5] + c1 * k2[5],
+                s * k[6] + c1 * k2[6], s * k[7] + c1 * k2[7], 1.0 + c1 * k2[8])
+
+
+class FrameDecomposer:
+    """:func:`decompose` of one frame given the previous angles, in scalar arithmetic.
+
+    A live stream decomposes one rotation per chain and frame; numpy's per-call overhead then
+    dominates (about 1 ms per chain), so this redoes the same steps on Python floats (about
+    10-30 microseconds per chain). Equal to :func:`decompose` with ``previous`` to rounding
+    (tests/test_mapping.py).
+    """
+
+    def __init__(self, chain: ChainModel):
+        self.chain = chain
+        self.k = len(chain.axes)
+        self.axes = [_Axis(a) for a in chain.axes]
+        self.neutral = [float(v) for v in chain.neutral]
+        self.lo = [float(v) for v in chain.lower - chain.neutral]
+        self.hi = [float(v) for v in chain.upper - chain.neutral]
+        if self.k >= 2:
+            if self.k == 2:
+                euler = (self.axes[0].v, self.axes[1].v, tuple(float(v) for v in unit(np.asarray(
+                    _cross3(self.axes[0].v, self.axes[1].v)))))
+            else:
+                euler = tuple(a.v for a in self.axes)
+            self.euler = euler
+            n1, n2, n3 = euler
+            a_coef = _dot(n1, n3) - _dot(n1, n2) * _dot(n2, n3)
+            b_coef = _dot(n1, _cross3(n2, n3))
+            self.d_coef = _dot(n1, n2) * _dot(n2, n3)
+            self.radius = math.hypot(a_coef, b_coef)
+            if self.radius < 1e-9:
+                raise ProfileError(f"chain {chain.name}: axes unsuitable for a three-angle decomposition")
+            self.phi = math.atan2(b_coef, a_coef)
+            # rotate_about(n2, b, n3) = n3 cos b + (n2 x n3) sin b + n2 (n3 . n2)(1 - cos b); same for n1
+            self._n2n3 = (_cross3(n2, n3), _dot(n3, n2))
+            self._n2n1 = (_cross3(n2, n1), _dot(n1, n2))
+
+    def _davenport(self, r) -> list[list[float]]:
+        n1, n2, n3 = self.euler
+        rn3 = (r[0] * n3[0] + r[1] * n3[1] + r[2] * n3[2], r[3] * n3[0] + r[4] * n3[1] + r[5] * n3[2],
+               r[6] * n3[0] + r[7] * n3[1] + r[8] * n3[2])
+        c = _dot(n1, rn3)
+        spread = math.acos(min(max((c - self.d_coef) / self.radius, -1.0), 1.0))
+        s = (r[0] * n1[0] + r[3] * n1[1] + r[6] * n1[2], r[1] * n1[0] + r[4] * n1[1] + r[7] * n1[2],
+             r[2] * n1[0] + r[5] * n1[1] + r[8] * n1[2])
+        (x3, d3), (x1, d1) = self._n2n3, self._n2n1
+        out = []
+        for sign in (1.0, -1.0):
+            b = self.phi + sign * spread
+            cb, sb = math.cos(b), math.sin(b)
+            e3, e1 = d3 * (1.0 - cb), d1 * (1.0 - cb)
+            v = (n3[0] * cb + x3[0] * sb + n2[0] * e3, n3[1] * cb + x3[1] * sb + n2[1] * e3,
+                 n3[2] * cb + x3[2] * sb + n2[2] * e3)
+            t = (n1[0] * cb - x1[0] * sb + n2[0] * e1, n1[1] * cb - x1[1] * sb + n2[1] * e1,
+                 n1[2] * cb - x1[2] * sb + n2[2] * e1)
+            out.append([_angle_about(n1, v, rn3), b, _angle_about(n3, s, t)])
+        return out
+
+    def _refine(self, r, delta: list[float]) -> list[float]:
+        ax0, ax1 = self.axes
+        a0, a1 = ax0.v, ax1.v
+        g11 = _dot(a1, a1) + 1e-12
+        for _ in range(3):
+            a00, a01, a02, a10, a11, a12, a20, a21, a22 = ax0.matrix(delta[0])
+            m1 = b00, b01, b02, b10, b11, b12, b20, b21, b22 = ax1.matrix(delta[1])
+            # current = m0 m1; err = current^T r
+            c00, c01, c02 = a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22
+            c10, c11, c12 = a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22
+            c20, c21, c22 = a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+            err = (c00 * r00 + c10 * r10 + c20 * r20, c00 * r01 + c10 * r11 + c20 * r21, c00 * r02 + c10 * r12 + c20 * r22,
+                   c01 * r00 + c11 * r10 + c21 * r20, c01 * r01 + c11 * r11 + c21 * r21, c01 * r02 + c11 * r12 + c21 * r22,
+                   c02 * r00 + c12 * r10 + c22 * r20, c02 * r01 + c12 * r11 + c22 * r21, c02 * r02 + c12 * r12 + c22 * r22)
+            q = _quat(err)
+            sin_half = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+            scale = 2.0 * math.atan2(sin_half, q[3]) / sin_half if sin_half > 1e-12 else 2.0
+            res = (q[0] * scale, q[1] * scale, q[2] * scale)
+            j0 = (m1[0] * a0[0] + m1[3] * a0[1] + m1[6] * a0[2], m1[1] * a0[0] + m1[4] * a0[1] + m1[7] * a0[2],
+                  m1[2] * a0[0] + m1[5] * a0[1] + m1[8] * a0[2])
+            g00, g01 = _dot(j0, j0) + 1e-12, _dot(j0, a1)
+            r0, r1 = _dot(j0, res), _dot(a1, res)
+            det = g00 * g11 - g01 * g01
+            s0, s1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det
+            delta = [delta[0] + s0, delta[1] + s1]
+            if max(abs(s0), abs(s1)) < 1e-9:
+                break
+        return delta
+
+    def solve(self, rotation, previous) -> list[float]:
+        """Absolute angles (k,) of one chain rotation (3, 3) (array, nested or flat row-major
+        list), nearest ``previous`` (k,) absolute angles (as :func:`decompose` with ``previous``)."""
+        if isinstance(rotation, np.ndarray):
+            rotation = rotation.ravel().tolist()
+        r = rotation if len(rotation) == 9 else [*rotation[0], *rotation[1], *rotation[2]]
+        k = self.k
+        if k == 1:
+            q = _quat(r)
+            branches = [[2.0 * math.atan2(_dot(q, self.axes[0].v), q[3])]]
+        elif k == 2:
+            start = self._davenport(r)
+            pick = abs(_wrap(start[1][2], 0.0)) < abs(_wrap(start[0][2], 0.0))
+            delta = self._refine(r, start[1][:2] if pick else start[0][:2])
+            branches = [[_wrap(d, 0.0) for d in delta]]
+        else:
+            branches = self._davenport(r)
+        prev = [float(p) - n for p, n in zip(previous, self.neutral, strict=True)]
+        lo, hi = self.lo, self.hi
+        best, best_cost, best_violation = None, math.inf, math.inf
+        two_pi = 2.0 * math.pi
+        wrapped = [[_wrap(v, p) for v, p in zip(b, prev, strict=True)] for b in branches]
+        # a candidate one turn away is at least pi further per joint than the unshifted ones
+        # (wrapped within pi of the previous angles): it can only win on the limits, so it is
+        # not tried when an unshifted candidate is inside them
+        for shift in (0.0, two_pi, -two_pi):
+            if shift and best_violation == 0.0:
+                break
+            for cand in wrapped:
+                violation = distance = 0.0
+                for v, p, l_, h in zip(cand, prev, lo, hi, strict=True):
+                    v += shift
+                    if v > h:
+                        violation += v - h
+                    elif v < l_:
+                        violation += l_ - v
+                    distance += abs(v - p)
+                cost = 1e3 * violation + distance
+                if cost < best_cost:
+                    best, best_cost, best_violation = [v + shift for v in cand], cost, violation
+        if best is None:                        # NaN rotation: as decompose, the first candidate
+            best = wrapped[0]
+        return [b + n for b, n in zip(best, self.neutral, strict=True)]

@@ -9,27 +9,28 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation, Slerp
 
-from ik.balance import BalanceOptions, sole_polygon, track
+from ik.balance import BalanceOptions, BalanceTracker, sole_polygon
 from ik.robot import Robot, load_robot
 from retarget import fidelity
-from retarget.calibration import anatomical_rotations, find_tpose_frame, resolve_reference
+from retarget.calibration import anatomical_offsets, anatomical_rotations, find_tpose_frame, resolve_reference
 from retarget.errors import OptionError
-from retarget.limiter import DEFAULT_MARGIN, DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, limit
+from retarget.limiter import DEFAULT_MARGIN, DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, Limiter
 from retarget.mapping import chain_models, decompose
 from retarget.motion import HumanMotion, resample
-from retarget.smoothing import DEFAULT_MEASUREMENT_STD, smooth_causal, smooth_offline
+from retarget.rotations import log3
+from retarget.smoothing import DEFAULT_MEASUREMENT_STD, smooth_causal, smooth_offline_chunks
 from retarget.stepping import foot_motion
 from retarget.trajectory import Trajectory
 from stabiliser.lipm import LipmGains
 from stabiliser.support import polygon_centre, signed_distance
-from stabiliser.zmp import finite_difference_motion, trajectory_zmp
+from stabiliser.zmp import trajectory_dynamics
 
 __version__ = "0.1.0"
 
@@ -124,10 +125,19 @@ class JointTargets:
     warnings: list[str] = field(default_factory=list)
 
 
-def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto") -> JointTargets:
-    """Calibrate and map a clip to robot joint targets (no smoothing or limiting yet)."""
+#: Frames per chunk of the bounded-memory stages (mapping, smoothing, limiting, balance, evaluation).
+CHUNK_FRAMES = 8192
+
+
+def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto",
+               chunk: int = CHUNK_FRAMES) -> JointTargets:
+    """Calibrate and map a clip to robot joint targets (no smoothing or limiting yet).
+
+    The frames are mapped ``chunk`` at a time (each chain's angles kept continuous across chunks),
+    so the intermediate rotations take memory for one chunk, not for the clip.
+    """
     ref = _reference_frame(motion, calibration)
-    anat = anatomical_rotations(motion, ref)
+    offsets = anatomical_offsets(motion, ref)
     n = motion.n_frames
     standing = robot.joint_positions(robot.q_standing)
     angles = np.tile(standing, (n, 1))
@@ -138,20 +148,17 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
     if feet.stepping:
         warnings.append(STEPPING_MESSAGE)
     leg_joints = set(robot.profile.groups.get("legs", []))
+    active = []
     for chain in chain_models(robot):
         spec = chain.spec
-        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in anat]
+        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in offsets]
         if missing:
             held[spec.name] = f"segments {missing} missing from the clip"
             continue
         if feet.stepping and set(spec.joints) & leg_joints:
             held[spec.name] = "stepping: lower body held at the standing posture"
             continue
-        rel = np.swapaxes(anat[spec.parent_segment], -1, -2) @ anat[spec.child_segment]
-        q = decompose(rel, chain)
-        if spec.relative:
-            q = standing[chain.joints] + (q - q[ref])
-        angles[:, chain.joints] = q
+        active.append(chain)
         ok = motion.valid[:, motion.index(spec.parent_segment)] & motion.valid[:, motion.index(spec.child_segment)]
         valid[:, chain.joints] = ok[:, None]
     joints_of = {spec.name: spec.joints for spec in robot.profile.chains}
@@ -159,11 +166,28 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
         if not reason.startswith("stepping"):
             warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
     # base references: pelvis rotation relative to the calibration frame; scaled pelvis path
-    if "pelvis" in anat and not feet.stepping:
-        rel = anat["pelvis"] @ anat["pelvis"][ref].T
-        base_rot = rel @ _standing_base_rotation(robot)
-    else:
-        base_rot = np.tile(_standing_base_rotation(robot), (n, 1, 1))
+    pelvis_base = "pelvis" in offsets and not feet.stepping
+    r_base = _standing_base_rotation(robot)
+    base_rot = np.empty((n, 3, 3)) if pelvis_base else np.tile(r_base, (n, 1, 1))
+    pelvis_ref = anatomical_rotations(motion, ref, ref, ref + 1, offsets, ["pelvis"])["pelvis"][0] if pelvis_base else None
+    needed = sorted({s for c in active for s in (c.spec.parent_segment, c.spec.child_segment)}
+                    | ({"pelvis"} if pelvis_base else set()))
+    previous: dict[str, np.ndarray | None] = {c.name: None for c in active}
+    for start in range(0, n, max(int(chunk), 1)):
+        stop = min(n, start + max(int(chunk), 1))
+        anat = anatomical_rotations(motion, ref, start, stop, offsets, needed)
+        for chain in active:
+            spec = chain.spec
+            rel = np.swapaxes(anat[spec.parent_segment], -1, -2) @ anat[spec.child_segment]
+            q = decompose(rel, chain, previous[chain.name])
+            angles[start:stop, chain.joints] = q
+            previous[chain.name] = q[-1]
+        if pelvis_base:
+            base_rot[start:stop] = (anat["pelvis"] @ pelvis_ref.T) @ r_base
+    for chain in active:
+        if chain.spec.relative:
+            at_ref = angles[ref, chain.joints].copy()
+            angles[:, chain.joints] = standing[chain.joints] + (angles[:, chain.joints] - at_ref)
     scale = robot.leg_length() / _human_leg_length(motion)
     pelvis = motion.position("pelvis")
     base_pos = robot.q_standing[:3] + scale * (pelvis - pelvis[ref])
@@ -205,12 +229,18 @@ def _leading_tpose(motion: HumanMotion, ref: int, calibration) -> int:
     if find_tpose_frame(motion, max_frames=1) != 0:
         return 0
     jump = np.max(np.linalg.norm(motion.positions[1] - motion.positions[0], axis=-1))
-    typical = np.median(np.max(np.linalg.norm(np.diff(motion.positions[1:], axis=0), axis=-1), axis=-1))
+    # the largest joint displacement of every frame step after the first, in chunks (bounded memory)
+    steps = np.empty(motion.n_frames - 2)
+    for a in range(1, motion.n_frames - 1, CHUNK_FRAMES):
+        b = min(a + CHUNK_FRAMES, motion.n_frames - 1)
+        steps[a - 1:b - 1] = np.max(np.linalg.norm(motion.positions[a + 1:b + 1] - motion.positions[a:b], axis=-1), axis=-1)
+    typical = np.median(steps)
     return 1 if jump > 10 * max(typical, 1e-4) else 0
 
 
 def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callable[[str, int, int], None] | None = None,
-            urdf: str | None = None, profile: str | None = None, **options: Any) -> Trajectory:
+            urdf: str | None = None, profile: str | None = None, chunk_frames: int = CHUNK_FRAMES,
+            **options: Any) -> Trajectory:
     """Convert captured human motion into a balanced, limit-safe robot trajectory.
 
     Args:
@@ -218,6 +248,11 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
         robot: a bundled robot name (``talos``, ``g1``) or a loaded :class:`ik.robot.Robot`.
         progress: optional callback (stage, done, total).
         urdf, profile: any other robot (``--urdf/--profile``).
+        chunk_frames: frames per chunk. Every stage runs chunk by chunk (mapping, offline
+            smoothing with a lookahead, limiter, balance tracker and evaluation carry their state
+            across chunks), so the working memory beyond the clip, the mapped targets (about 400
+            bytes a frame) and the result (about 600) is bounded by the chunk; the result equals
+            the whole-clip computation to rounding (smoothing: 1e-9 rad; tests/test_pipeline.py).
         **options: fields of :class:`ConvertOptions`.
 
     Returns:
@@ -229,73 +264,95 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     except TypeError as exc:
         raise OptionError(str(exc)) from None
     opts.validate()
+    chunk_frames = max(int(chunk_frames), 2)
     started = time.perf_counter()
     rob = robot if isinstance(robot, Robot) else load_robot(robot, urdf=urdf, profile=profile)
     if opts.output_fps is not None:
         motion = resample(motion, opts.output_fps)
-    clock = {"load_robot": time.perf_counter() - started}
+    clock = {"load_robot": time.perf_counter() - started, "map": 0.0, "smooth": 0.0, "limit": 0.0,
+             "balance" if opts.stabilise else "kinematic": 0.0, "evaluate": 0.0}
     mark = time.perf_counter()
-    targets = map_motion(motion, rob, opts.calibration)
+    targets = map_motion(motion, rob, opts.calibration, chunk_frames)
     clock["map"] = time.perf_counter() - mark
-    mark = time.perf_counter()
     drop = _leading_tpose(motion, targets.reference_frame, opts.calibration)
     fps = motion.fps
-    sl = slice(drop, None)
-    angles, valid = targets.angles[sl], targets.valid[sl]
-    smooth = smooth_offline if opts.smoothing == "offline" else smooth_causal
-    smoothed = smooth(angles, fps, valid, model=opts.kalman_model, measurement_std=opts.measurement_std)
-    clock["smooth"] = time.perf_counter() - mark
-    mark = time.perf_counter()
-    # lead-in from standing
+    n_clip = motion.n_frames - drop
     standing = rob.joint_positions(rob.q_standing)
     n_lead = int(round(opts.lead_in * fps))
-    s = _smoothstep(n_lead)[:, None]
-    lead = standing + s * (smoothed.positions[0] - standing)
     n_out = int(round(opts.lead_out * fps))
-    hold = np.tile(smoothed.positions[-1], (n_out, 1))
-    joint_path = np.vstack([lead, smoothed.positions, hold])
+    n_total = n_lead + n_clip + n_out
     limits = JointLimits.from_model(rob.lower, rob.upper, rob.velocity_limit, opts.velocity_factor, opts.limit_margin)
-    limited = limit(joint_path, fps, limits, zone=opts.limit_zone, start=np.clip(standing, limits.lower, limits.upper))
-    clock["limit"] = time.perf_counter() - mark
-    mark = time.perf_counter()
-    base_rot_clip = targets.base_rotation[sl]
+    limiter = Limiter(np.clip(standing, limits.lower, limits.upper), fps, limits, opts.limit_zone)
+    base_rot_clip = targets.base_rotation[drop:]
     r0 = _standing_base_rotation(rob)
-    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, base_rot_clip[0]])))
-    base_rot = np.concatenate([slerp(s[:, 0]).as_matrix(), base_rot_clip, np.tile(base_rot_clip[-1], (n_out, 1, 1))])
-    n_total = joint_path.shape[0]
-    if progress:
-        progress("map", 1, 1)
+    s_lead = _smoothstep(n_lead)
+    lead_rot = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, base_rot_clip[0]])))(s_lead).as_matrix()
+    base_pos_clip = targets.base_position[drop:]
 
+    def base_piece(arr_lead, arr_clip, a: int, b: int) -> np.ndarray:
+        """Frames [a, b) of the output timeline of a clip quantity: lead-in, clip, held end."""
+        k = np.arange(a, b)
+        idx = np.clip(k - n_lead, 0, n_clip - 1)
+        out = arr_clip[idx]
+        if a < n_lead:
+            out[:n_lead - a] = arr_lead[a:min(b, n_lead)]
+        return out
+
+    lead_pos = np.tile(rob.q_standing[:3], (n_lead, 1))
+    # the result, kept compact: the configurations are split into the trajectory's arrays as they come
+    poses = _Poses(rob, n_total)
+    tracker = None
+    polygon = None
+    balance = BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
+    prev_limited = None
+    stage = "balance" if opts.stabilise else "kinematic"
+    for a, path in _joint_path(targets.angles[drop:], targets.valid[drop:], fps, opts, standing, n_lead, n_out,
+                               chunk_frames, clock):
+        mark = time.perf_counter()
+        b = a + path.shape[0]
+        positions = np.empty_like(path)
+        velocities = np.zeros_like(path)
+        i0 = 0
+        if a == 0:
+            limiter.limited_frames += np.abs(limiter.position - path[0]) > 1e-12
+            positions[0] = limiter.position
+            i0 = 1
+        positions[i0:], velocities[i0:] = limiter.run(path[i0:])
+        rot = base_piece(lead_rot, base_rot_clip, a, b)
+        clock["limit"] += time.perf_counter() - mark
+        if a == 0 and progress:
+            progress("map", 1, 1)
+        mark = time.perf_counter()
+        if opts.stabilise:
+            # ik.balance.track, frame by frame across chunks: step k imitates the limited posture of
+            # frame k-1 with the velocity that leads into frame k
+            for i in range(path.shape[0]):
+                k = a + i
+                if k == 0:
+                    q = rob.q_standing.copy()
+                    q[rob.idx_q] = positions[0]
+                    tracker = BalanceTracker(rob, fps, q, balance, rot[0])
+                    poses.put(0, tracker.q)
+                else:
+                    poses.put(k, tracker.step(prev_limited, velocities[i], rot[i]))
+                    if progress is not None:
+                        progress("balance", k + 1, n_total)
+                prev_limited = positions[i]
+        else:
+            poses.put(slice(a, b), _kinematic_configurations(rob, positions, base_piece(lead_pos, base_pos_clip, a, b), rot))
+        clock[stage] += time.perf_counter() - mark
+    # the mapped targets are done with: release them before the evaluation (long clips)
+    del base_rot_clip, base_pos_clip, positions, velocities, path, rot
+    targets = replace(targets, angles=None, valid=None, base_rotation=None, base_position=None)
     if opts.stabilise:
-        balance = BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
-        cb = (lambda done: progress("balance", done, n_total)) if progress else None
-        result = track(rob, limited.positions, limited.velocities, fps, base_orientations=base_rot, options=balance,
-                       progress=cb)
-        configurations = result.configurations
-        polygon, relaxed = result.support_polygon, result.relaxed_frames
-        shortfalls = result.margin_shortfalls
+        polygon, relaxed, shortfalls = tracker.polygon, tracker.relaxed_frames, tracker.margin_shortfalls
     else:
-        base_pos = np.vstack([np.tile(rob.q_standing[:3], (n_lead, 1)), targets.base_position[sl],
-                              np.tile(targets.base_position[-1], (n_out, 1))])
-        configurations = _kinematic_configurations(rob, limited.positions, base_pos, base_rot)
-        polygon, relaxed, shortfalls = sole_polygon(rob, configurations[0]), 0, 0
-    clock["balance" if opts.stabilise else "kinematic"] = time.perf_counter() - mark
+        polygon, relaxed, shortfalls = sole_polygon(rob, poses.get(0, 1)[0]), 0, 0
     mark = time.perf_counter()
-
-    zmp = trajectory_zmp(rob.model, configurations, fps)
-    velocities, _ = finite_difference_motion(rob.model, configurations, fps)
-    data = rob.model.createData()
-    com = np.array([pin.centerOfMass(rob.model, data, q) for q in configurations])
-    traj = Trajectory(
-        fps=fps, robot=rob.name, joint_names=list(rob.joint_names), base_position=configurations[:, :3].copy(),
-        base_orientation=configurations[:, 3:7].copy(), joint_positions=rob.joint_positions(configurations).copy(),
-        joint_velocities=velocities[:, rob.idx_v].copy(), com=com, zmp=zmp, support_polygon=polygon, metadata={})
-    human = fidelity.human_landmarks(motion.slice(drop))
-    robot_points = fidelity.robot_landmarks(rob, configurations[n_lead:n_lead + len(smoothed.positions)])
-    fid = fidelity.compare(human, robot_points)
+    traj, fid, drift = _evaluate(rob, motion, poses, fps, polygon, drop, n_lead, n_clip, chunk_frames)
     clock["evaluate"] = time.perf_counter() - mark
     elapsed = time.perf_counter() - started
-    summary = summarise(rob, traj, limited.limited_frames, fid, elapsed, n_lead, relaxed)
+    summary = summarise(rob, traj, limiter.limited_frames.copy(), fid, elapsed, n_lead, relaxed, sole_drift=drift)
     summary["stage_seconds"] = clock
     summary["zmp_margin_shortfall_frames"] = shortfalls
     summary["warnings"] = targets.warnings
@@ -311,59 +368,212 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     return traj
 
 
+def _joint_path(angles: np.ndarray, valid: np.ndarray, fps: float, opts: ConvertOptions, standing: np.ndarray,
+                n_lead: int, n_out: int, chunk: int, clock: dict[str, float]):
+    """The smoothed joint path (frames, J) with its lead-in and held end, in pieces.
+
+    Yields:
+        (first output frame, piece (M, J) rad): the lead-in (blend from standing into the first
+        smoothed posture), the smoothed clip chunk by chunk, the held last posture.
+    """
+    mark = time.perf_counter()
+    if opts.smoothing == "offline":
+        chunks = ((a, st[..., 0]) for a, _, st in smooth_offline_chunks(
+            angles, fps, valid, model=opts.kalman_model, measurement_std=opts.measurement_std, chunk=chunk))
+    else:
+        whole = smooth_causal(angles, fps, valid, model=opts.kalman_model, measurement_std=opts.measurement_std).positions
+        chunks = ((a, whole[a:a + chunk]) for a in range(0, whole.shape[0], chunk))
+    last = None
+    for a, positions in chunks:
+        clock["smooth"] += time.perf_counter() - mark
+        if a == 0 and n_lead:
+            s = _smoothstep(n_lead)[:, None]
+            yield 0, standing + s * (positions[0] - standing)
+        last = positions[-1]
+        yield n_lead + a, positions
+        mark = time.perf_counter()
+    clock["smooth"] += time.perf_counter() - mark
+    if n_out:
+        yield n_lead + angles.shape[0], np.tile(last, (n_out, 1))
+
+
+class _Poses:
+    """Configurations (N, nq) stored as the trajectory's arrays: base position (N, 3), orientation
+    (N, 4) and joint angles (N, J) (no second copy of the result)."""
+
+    def __init__(self, robot: Robot, n: int):
+        self.robot = robot
+        self.base_position = np.empty((n, 3))
+        self.base_orientation = np.empty((n, 4))
+        self.joint_positions = np.empty((n, robot.n_joints))
+
+    def put(self, k, q: np.ndarray) -> None:
+        self.base_position[k] = q[..., :3]
+        self.base_orientation[k] = q[..., 3:7]
+        self.joint_positions[k] = q[..., self.robot.idx_q]
+
+    def get(self, a: int, b: int) -> np.ndarray:
+        q = np.tile(self.robot.q_standing, (b - a, 1))
+        q[:, :3] = self.base_position[a:b]
+        q[:, 3:7] = self.base_orientation[a:b]
+        q[:, self.robot.idx_q] = self.joint_positions[a:b]
+        return q
+
+
+def _evaluate(robot: Robot, motion: HumanMotion, poses: _Poses, fps: float, polygon: np.ndarray,
+              drop: int, n_lead: int, n_clip: int, chunk: int) -> tuple[Trajectory, dict, tuple[float, float]]:
+    """Trajectory (multibody ZMP, velocities, CoM), fidelity and sole drift, chunk by chunk.
+
+    Per chunk, the finite differences, ZMP and CoM (:func:`stabiliser.zmp.trajectory_dynamics`,
+    one pass) get one frame of context on each side, so they equal the whole-trajectory ones; the
+    fidelity landmarks and the sole frames (for the drift) come from one batched forward
+    kinematics over the chunk (:func:`retarget.fidelity.joint_placements`; Pinocchio frame by
+    frame for models it does not cover).
+    """
+    model = robot.model
+    data = model.createData()
+    n = poses.joint_positions.shape[0]
+    com = np.empty((n, 3))
+    zmp = np.empty((n, 2))
+    joint_velocities = np.empty((n, robot.n_joints))
+    landmark_ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
+    human_idx = {lm: motion.index(seg) for lm, seg in fidelity.HUMAN_LANDMARK_SEGMENT.items() if motion.has(seg)}
+    soles = list(robot.sole_frame_ids.values())
+    sole_frames = [(model.frames[f].parentJoint, model.frames[f].placement) for f in soles]
+    pin.framesForwardKinematics(model, data, poses.get(0, 1)[0])
+    start = [(data.oMf[f].rotation.copy(), data.oMf[f].translation.copy()) for f in soles]
+    drift_mm, drift_deg = 0.0, 0.0
+    errors: dict[str, list[np.ndarray]] = {}
+    bounds = list(range(0, n, chunk)) + [n]
+    if len(bounds) > 2 and bounds[-1] - bounds[-2] < 2:
+        del bounds[-2]                          # no one-frame chunk at the end (its differences need two)
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        lo, hi = max(a - 1, 0), min(b + 1, n)
+        configurations = poses.get(lo, hi)
+        v, _, zmp_part, com_part = trajectory_dynamics(model, configurations, fps)
+        zmp[a:b] = zmp_part[a - lo:b - lo]
+        com[a:b] = com_part[a - lo:b - lo]
+        joint_velocities[a:b] = v[a - lo:b - lo][:, robot.idx_v]
+        c_lo, c_hi = max(a, n_lead), min(b, n_lead + n_clip)
+        sole_rot = np.empty((len(soles), b - a, 3, 3))
+        sole_pos = np.empty((len(soles), b - a, 3))
+        placed = fidelity.joint_placements(model, configurations[a - lo:b - lo],
+                                           list(landmark_ids.values()) + [j for j, _ in sole_frames])
+        if placed is not None:
+            rots, trans = placed
+            points = {lm: trans[jid][c_lo - a:c_hi - a] for lm, jid in landmark_ids.items()}
+            for i, (jid, frame) in enumerate(sole_frames):
+                sole_rot[i] = rots[jid] @ frame.rotation
+                sole_pos[i] = trans[jid] + rots[jid] @ frame.translation
+        else:
+            points = {lm: np.empty((max(c_hi - c_lo, 0), 3)) for lm in landmark_ids}
+            for k in range(a, b):
+                pin.forwardKinematics(model, data, configurations[k - lo])
+                if c_lo <= k < c_hi:
+                    for lm, jid in landmark_ids.items():
+                        points[lm][k - c_lo] = data.oMi[jid].translation
+                for i, f in enumerate(soles):
+                    m = pin.updateFramePlacement(model, data, f)
+                    sole_rot[i, k - a] = m.rotation
+                    sole_pos[i, k - a] = m.translation
+        for i, (r_start, t_start) in enumerate(start):
+            drift_mm = max(drift_mm, 1e3 * float(np.max(np.linalg.norm(t_start - sole_pos[i], axis=-1))))
+            angle = np.linalg.norm(log3(r_start.T @ sole_rot[i]), axis=-1)
+            drift_deg = max(drift_deg, float(np.degrees(np.max(angle))))
+        if c_hi > c_lo:
+            frames = slice(drop + c_lo - n_lead, drop + c_hi - n_lead)
+            human = {lm: motion.positions[frames, i] for lm, i in human_idx.items()}
+            for name, err in fidelity.errors(human, points).items():
+                errors.setdefault(name, []).append(err)
+    traj = Trajectory(
+        fps=fps, robot=robot.name, joint_names=list(robot.joint_names), base_position=poses.base_position,
+        base_orientation=poses.base_orientation, joint_positions=poses.joint_positions,
+        joint_velocities=joint_velocities, com=com, zmp=zmp, support_polygon=polygon, metadata={})
+    fid = fidelity.report({name: np.concatenate(parts) for name, parts in errors.items()})
+    return traj, fid, (drift_mm, drift_deg)
+
+
 def _kinematic_configurations(robot: Robot, joints: np.ndarray, base_pos: np.ndarray, base_rot: np.ndarray) -> np.ndarray:
     """Configurations with the base on the scaled pelvis path, lifted so the lower sole is on z = 0."""
     model = robot.model
     data = model.createData()
-    qs = np.empty((len(joints), model.nq))
-    for k in range(len(joints)):
-        q = robot.q_standing.copy()
-        q[:3] = base_pos[k]
-        q[3:7] = Rotation.from_matrix(base_rot[k]).as_quat()
-        q[robot.idx_q] = joints[k]
-        pin.framesForwardKinematics(model, data, q)
+    qs = np.tile(robot.q_standing, (len(joints), 1))
+    qs[:, :3] = base_pos
+    qs[:, 3:7] = Rotation.from_matrix(base_rot).as_quat() if len(joints) else np.zeros((0, 4))
+    qs[:, robot.idx_q] = joints
+    corners = {side: robot.profile.soles[side].corners() for side in robot.sole_frame_ids}
+    frames = {side: (model.frames[f].parentJoint, model.frames[f].placement) for side, f in robot.sole_frame_ids.items()}
+    placed = fidelity.joint_placements(model, qs, [j for j, _ in frames.values()]) if len(qs) else None
+    if placed is not None:
+        # all frames at once: sole corners (K, 3) in the world, the lowest one per frame
+        rots, trans = placed
+        lowest = np.full(len(qs), np.inf)
+        for side, (jid, frame) in frames.items():
+            r = rots[jid] @ frame.rotation
+            t = trans[jid] + rots[jid] @ frame.translation
+            z = corners[side] @ r[:, 2, :].T + t[:, 2]                 # (K, N)
+            lowest = np.minimum(lowest, z.min(axis=0))
+        qs[:, 2] -= lowest
+        return qs
+    for q in qs:
+        pin.forwardKinematics(model, data, q)
         lowest = np.inf
         for side, fid in robot.sole_frame_ids.items():
-            m = data.oMf[fid]
-            corners = robot.profile.soles[side].corners() @ m.rotation.T + m.translation
-            lowest = min(lowest, corners[:, 2].min())
+            m = pin.updateFramePlacement(model, data, fid)
+            lowest = min(lowest, (corners[side] @ m.rotation.T + m.translation)[:, 2].min())
         q[2] -= lowest
-        qs[k] = q
     return qs
 
 
 def summarise(robot: Robot, traj: Trajectory, limited_frames: np.ndarray, fid: dict, elapsed: float,
-              n_lead: int, relaxed: int) -> dict[str, Any]:
-    """The figures a user checks: drift, ZMP margin, limit events, fidelity, time."""
+              n_lead: int, relaxed: int, sole_drift: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The figures a user checks: drift, ZMP margin, limit events, fidelity, time.
+
+    ``sole_drift`` (mm, deg): the largest sole displacement and rotation from the first frame, when
+    already measured (:func:`convert` does, chunk by chunk); else measured here.
+    """
     model = robot.model
     data = model.createData()
-    qs = traj.configurations()
-    pin.framesForwardKinematics(model, data, qs[0])
+    q0 = np.concatenate([traj.base_position[0], traj.base_orientation[0], traj.joint_positions[0]])
+    pin.framesForwardKinematics(model, data, q0)
     start = {s: data.oMf[f].copy() for s, f in robot.sole_frame_ids.items()}
     start_height = max(abs(m.translation[2]) for m in start.values())
     start_tilt = max(np.degrees(np.linalg.norm(pin.log3(m.rotation))) for m in start.values())
-    drift_mm, drift_deg = 0.0, 0.0
-    for q in qs:
-        pin.framesForwardKinematics(model, data, q)
-        for s, f in robot.sole_frame_ids.items():
-            err = pin.log6(start[s].actInv(data.oMf[f])).vector
-            drift_mm = max(drift_mm, 1e3 * float(np.linalg.norm(start[s].translation - data.oMf[f].translation)))
-            drift_deg = max(drift_deg, float(np.degrees(np.linalg.norm(err[3:]))))
-    margin = signed_distance(traj.zmp, traj.support_polygon)
+    if sole_drift is None:
+        drift_mm, drift_deg = 0.0, 0.0
+        for q in traj.configurations():
+            pin.forwardKinematics(model, data, q)
+            for s, f in robot.sole_frame_ids.items():
+                m = pin.updateFramePlacement(model, data, f)
+                drift_mm = max(drift_mm, 1e3 * float(np.linalg.norm(start[s].translation - m.translation)))
+                drift_deg = max(drift_deg, float(np.degrees(np.linalg.norm(pin.log3(start[s].rotation.T @ m.rotation)))))
+    else:
+        drift_mm, drift_deg = sole_drift
+    # per-frame figures in chunks (bounded temporaries on long clips)
+    n = traj.n_frames
     centre = polygon_centre(traj.support_polygon)
-    dist_centre = np.linalg.norm(traj.zmp - centre, axis=1)
-    q_j = traj.joint_positions
-    pos_viol = int(np.sum((q_j < robot.lower - 1e-9) | (q_j > robot.upper + 1e-9)))
-    vel_viol = int(np.sum(np.abs(traj.joint_velocities) > robot.velocity_limit + 1e-9))
+    margin_min, margin_sum, inside = np.inf, 0.0, True
+    dist_sum, dist_max = 0.0, -np.inf
+    pos_viol = vel_viol = 0
+    for a in range(0, n, CHUNK_FRAMES):
+        b = min(n, a + CHUNK_FRAMES)
+        margin = signed_distance(traj.zmp[a:b], traj.support_polygon)
+        margin_min, margin_sum = min(margin_min, float(margin.min())), margin_sum + float(margin.sum())
+        inside = inside and bool(np.all(margin > 0))
+        dist_centre = np.linalg.norm(traj.zmp[a:b] - centre, axis=1)
+        dist_sum, dist_max = dist_sum + float(dist_centre.sum()), max(dist_max, float(dist_centre.max()))
+        q_j = traj.joint_positions[a:b]
+        pos_viol += int(np.sum((q_j < robot.lower - 1e-9) | (q_j > robot.upper + 1e-9)))
+        vel_viol += int(np.sum(np.abs(traj.joint_velocities[a:b]) > robot.velocity_limit + 1e-9))
     return {
         "frames": traj.n_frames, "duration_s": traj.n_frames / traj.fps, "lead_in_frames": n_lead,
         "compute_time_s": elapsed, "realtime_factor": (traj.n_frames / traj.fps) / max(elapsed, 1e-9),
         "sole_start_height_mm": 1e3 * start_height, "sole_start_tilt_deg": start_tilt,
         "sole_drift_mm": drift_mm, "sole_drift_deg": drift_deg,
-        "zmp_margin_min_mm": 1e3 * float(margin.min()), "zmp_margin_mean_mm": 1e3 * float(margin.mean()),
-        "zmp_inside_all_frames": bool(np.all(margin > 0)),
-        "zmp_centre_distance_mean_mm": 1e3 * float(dist_centre.mean()),
-        "zmp_centre_distance_max_mm": 1e3 * float(dist_centre.max()),
+        "zmp_margin_min_mm": 1e3 * margin_min, "zmp_margin_mean_mm": 1e3 * margin_sum / n,
+        "zmp_inside_all_frames": inside,
+        "zmp_centre_distance_mean_mm": 1e3 * dist_sum / n,
+        "zmp_centre_distance_max_mm": 1e3 * dist_max,
         "position_limit_violations": pos_viol, "velocity_limit_violations": vel_viol,
         "limiter_frames": {n: int(c) for n, c in zip(robot.joint_names, limited_frames, strict=True) if c},
         "qp_relaxed_frames": relaxed,

@@ -17,24 +17,40 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def matrix_to_quat(r: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) x, y, z, w (w >= 0) of rotation matrices (..., 3, 3)."""
     r = np.asarray(r, dtype=float)
-    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
+    shape = r.shape[:-2]
+    m = r.reshape(-1, 9)
+    m00, m11, m22 = m[:, 0], m[:, 4], m[:, 8]
     # the four candidate magnitudes; take the largest for accuracy (Shepperd)
     cand = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22], -1)
     best = np.argmax(cand, axis=-1)
-    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, best[..., None], -1)[..., 0], 1e-300))
-    d21, d02, d10 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
-    s01, s02, s12 = r[..., 0, 1] + r[..., 1, 0], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1]
-    q = np.empty(r.shape[:-2] + (4,))
-    options = [
-        np.stack([s / 4, s01 / s, s02 / s, d21 / s], -1),
-        np.stack([s01 / s, s / 4, s12 / s, d02 / s], -1),
-        np.stack([s02 / s, s12 / s, s / 4, d10 / s], -1),
-        np.stack([d21 / s, d02 / s, d10 / s, s / 4], -1),
-    ]
-    for i, opt in enumerate(options):
-        q = np.where((best == i)[..., None], opt, q)
-    q = np.where(q[..., 3:4] < 0, -q, q)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, best[:, None], -1)[:, 0], 1e-300))
+    q = np.empty((m.shape[0], 4))
+    # each case on its own rows (the same arithmetic as building all four and selecting)
+    for case, (i, j, k, pos, d_sign) in enumerate(((0, 1, 2, (1, 3), (7, 5)), (1, 2, 0, (5, 7), (2, 6)),
+                                                   (2, 0, 1, (2, 6), (3, 1)))):
+        rows = np.flatnonzero(best == case)
+        if rows.size == 0:
+            continue
+        mm, ss = m[rows], s[rows]
+        q[rows, i] = ss / 4
+        q[rows, j] = (mm[:, pos[0]] + mm[:, pos[1]]) / ss
+        q[rows, k] = _pair_sum(mm, i, k) / ss
+        q[rows, 3] = (mm[:, d_sign[0]] - mm[:, d_sign[1]]) / ss
+    rows = np.flatnonzero(best == 3)
+    if rows.size:
+        mm, ss = m[rows], s[rows]
+        q[rows, 0] = (mm[:, 7] - mm[:, 5]) / ss
+        q[rows, 1] = (mm[:, 2] - mm[:, 6]) / ss
+        q[rows, 2] = (mm[:, 3] - mm[:, 1]) / ss
+        q[rows, 3] = ss / 4
+    q = np.where(q[:, 3:4] < 0, -q, q)
+    return (q / np.linalg.norm(q, axis=-1, keepdims=True)).reshape(shape + (4,))
+
+
+def _pair_sum(m: np.ndarray, a: int, b: int) -> np.ndarray:
+    """r[a, b] + r[b, a] with the smaller index first (the order of the s01, s02, s12 sums)."""
+    a, b = min(a, b), max(a, b)
+    return m[:, 3 * a + b] + m[:, 3 * b + a]
 
 
 def unit(v: np.ndarray, eps: float = 1e-12) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Kalman smoothing of joint-angle trajectories (filterpy).
+"""Kalman smoothing of joint-angle trajectories (filterpy's filter, run per joint block).
 
 One linear Kalman filter over all J joints. Per joint the state is [angle, velocity]
 (``model="cv"``, constant velocity, white-noise acceleration) or [angle, velocity, acceleration]
@@ -13,8 +13,12 @@ Noise defaults (documented, tuned on the real clips and on synthetic tests):
   the causal lag stays within 2 frames at 30 fps (tests/test_smoothing.py).
 
 Modes:
-* :func:`smooth_offline` -- forward filter + Rauch-Tung-Striebel smoother, for files (no lag).
+* :func:`smooth_offline` -- forward filter + Rauch-Tung-Striebel smoother, for files (no lag);
+  :func:`smooth_offline_chunks` -- the same in bounded memory, chunk by chunk, for long clips.
 * :class:`CausalJointFilter` -- one frame at a time, for live streams.
+
+Both equal filterpy's ``KalmanFilter`` (+ ``rts_smoother``) on the stacked state to 1e-9
+(tests/test_smoothing.py), without its per-frame (2J x 2J) matrix work.
 
 Invalid frames (dropouts, the validity mask) are predicted, not measured, joint by joint.
 Angles in rad, velocities in rad/s; arrays (N, J).
@@ -105,10 +109,13 @@ def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = No
     """Forward Kalman filter and RTS smoother over a whole clip.
 
     The stacked filter's matrices are block diagonal (joints do not interact), so this runs the
-    very same filter as filterpy's ``KalmanFilter`` + ``rts_smoother`` on the stacked state with
-    the per-joint blocks batched in numpy: 20-30 times faster on 30 joints, and the covariance
-    history is (N, J, m, m) instead of (N, Jm, Jm). ``tests/test_smoothing.py`` checks it against
-    filterpy to 1e-9.
+    very same filter as filterpy's ``KalmanFilter`` + ``rts_smoother`` on the stacked state, per
+    joint. The covariances depend on the validity mask only, not on the angles: joints with the
+    same mask column share them, computed once per group (:func:`_covariances`; an all-measured
+    stretch reaches the steady state within 20-1000 frames and is then filled, not iterated).
+    Given the gains, both passes are linear recursions ``x_k = A_k x_{k-1} + b_k``, solved batched
+    over frames (:func:`_linear_recursion`). ``tests/test_smoothing.py`` checks it against filterpy
+    and against the frame-by-frame loop (:func:`_smooth_offline_loop`) to 1e-9.
 
     Args:
         angles: (N, J) mapped joint angles, rad.
@@ -116,6 +123,200 @@ def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = No
         valid: (N, J) bool, False where the angle was not measured (predicted instead).
         model: ``"cv"`` or ``"ca"``.
     """
+    angles = np.asarray(angles, dtype=float)
+    (_, _, xs), = smooth_offline_chunks(angles, fps, valid, model, measurement_std, process_std,
+                                         chunk=max(angles.shape[0], 1))
+    return _split(xs, angles.shape[1], xs.shape[-1])
+
+
+def smooth_offline_chunks(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
+                          measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None,
+                          chunk: int = 8192):
+    """:func:`smooth_offline` chunk by chunk, in bounded memory (for long clips).
+
+    The forward filter is carried exactly from chunk to chunk (state and covariance per joint). The
+    backward (RTS) pass of a chunk starts from the filtered state a lookahead further on, as if
+    the clip ended there: the error this makes decays like the product of the RTS gains over the
+    lookahead, which is sized from the steady-state gain to shrink below 1e-13 (and lengthened by
+    every unmeasured frame in it, where the gains do not contract). The chunks equal the whole-clip
+    smoother to 1e-9 (``tests/test_smoothing.py``); the work and memory per chunk are
+    O(chunk + lookahead).
+
+    Yields:
+        (start, stop, states) per chunk: states (stop - start, J, m) smoothed [angle, velocity
+        (, acceleration)] per joint.
+    """
+    angles = np.asarray(angles, dtype=float)
+    n, j = angles.shape
+    valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    first = _first_valid(angles, valid) if n else np.zeros(j)
+    f1, q1, x_prev, p_start = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
+    r = measurement_std**2
+    chunk = max(int(chunk), 1)
+    lookahead = _lookahead(f1, q1, p_start[0], r) if chunk < n else 0
+    p_prev = p_start
+    unmeasured = np.cumsum(np.concatenate([[0], ~valid.all(axis=1)])) if chunk < n else None
+    start = 0
+    while start < n:
+        stop = min(n, start + chunk)
+        end = stop
+        if stop < n:
+            # lookahead, plus one frame for every unmeasured frame inside it
+            end = min(n, stop + lookahead)
+            while end < n and stop + lookahead + unmeasured[end] - unmeasured[stop] > end:
+                end = min(n, stop + lookahead + int(unmeasured[end] - unmeasured[stop]))
+        states, x_prev, p_prev = _smooth_window(angles[start:end], valid[start:end], stop - start, f1, q1, r,
+                                                x_prev, p_prev, predict=start > 0)
+        yield start, stop, states
+        start = stop
+
+
+def _lookahead(f1: np.ndarray, q1: np.ndarray, p0: np.ndarray, r: float) -> int:
+    """Frames after which the steady-state RTS gain's powers fall below 1e-13 (with a margin)."""
+    _, covs, _ = _covariances(np.ones(4096, dtype=bool), f1, q1, p0, r, False)
+    p = covs[-1]
+    gain = p @ f1.T @ np.linalg.inv(f1 @ p @ f1.T + q1)
+    power, frames = gain.copy(), 1
+    while np.linalg.norm(power, 2) > 1e-13 and frames < 100000:
+        power, frames = power @ gain, frames + 1
+    return int(1.25 * frames) + 32
+
+
+def _smooth_window(angles: np.ndarray, valid: np.ndarray, keep: int, f1: np.ndarray, q1: np.ndarray, r: float,
+                   x_prev: np.ndarray, p_prev: np.ndarray, predict: bool):
+    """Filter and smooth frames (W, J) from the carried state; keep the first ``keep`` frames.
+
+    Args:
+        x_prev, p_prev: (J, m), (J, m, m) filtered state and covariance before the window (with
+            ``predict``) or the initial ones (without: the first frame is not predicted).
+
+    Returns:
+        states (keep, J, m), and the filtered state (J, m) and covariance (J, m, m) at frame keep - 1.
+    """
+    n, j = angles.shape
+    m = f1.shape[0]
+    eye = np.eye(m)
+    xs = np.empty((keep, j, m))
+    x_next = np.empty((j, m))
+    p_next = np.empty((j, m, m))
+    keys = np.concatenate([valid.T.astype(float), p_prev.reshape(j, -1)], axis=1)
+    if np.all(keys == keys[0]):
+        groups = [np.arange(j)]
+    else:
+        _, which = np.unique(keys, axis=0, return_inverse=True)
+        which = which.ravel()
+        groups = [np.flatnonzero(which == g) for g in range(which.max() + 1)]
+    for cols in groups:
+        ok = valid[:, cols[0]]
+        gain, p_filt, changes = _covariances(ok, f1, q1, p_prev[cols[0]], r, predict)
+        # forward filter: x_k = (I - K_k e0^T) F x_{k-1} + K_k z_k (unpredicted first frame: no F)
+        a = (eye - gain[:, :, None] * eye[0]) @ f1
+        if not predict:
+            a[0] = eye - gain[0][:, None] * eye[0]
+        z = np.where(ok[:, None], angles[:, cols], 0.0)
+        filtered = _linear_recursion(a, gain[:, None, :] * z[:, :, None], x_prev[cols])
+        # RTS: xs_k = C_k xs_{k+1} + (I - C_k F) x_k, C_k = P_k F^T (F P_k F^T + Q)^-1
+        smoothed = filtered
+        if n > 1:
+            fresh = np.flatnonzero(changes[:-1])
+            p_k = p_filt[fresh]
+            c_fresh = p_k @ f1.T @ np.linalg.inv(f1 @ p_k @ f1.T + q1)
+            c = c_fresh[np.cumsum(changes[:-1]) - 1]
+            rest = filtered[:-1] - filtered[:-1] @ np.swapaxes(c @ f1, -1, -2)
+            back = _linear_recursion(c[::-1], rest[::-1], filtered[-1])
+            smoothed = np.concatenate([back[::-1], filtered[-1:]])
+        xs[:, cols] = smoothed[:keep]
+        x_next[cols] = filtered[keep - 1]
+        p_next[cols] = p_filt[keep - 1]
+    return xs, x_next, p_next
+
+
+def _covariances(ok: np.ndarray, f1: np.ndarray, q1: np.ndarray, p0: np.ndarray,
+                 r: float, predict: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One joint's Kalman gains and filtered covariances over the frames, for a validity mask.
+
+    Args:
+        ok: (N,) measured frames; f1, q1: (m, m) transition and process noise; p0: (m, m) the
+            covariance before the first frame; r: measurement variance; predict: whether the first
+            frame is predicted from ``p0`` (False: ``p0`` is the first frame's prior).
+
+    Returns:
+        gains (N, m) (zero where not measured), filtered covariances (N, m, m), and (N,) bool,
+        True where the covariance differs from the previous frame's (frame 0: True). Once two
+        measured frames in a row leave the covariance unchanged (the steady state, to 1e-14
+        relative: rounding may keep the last bit flickering), every further measured frame would
+        too: the run up to the next unmeasured frame is filled.
+    """
+    n, m = ok.shape[0], f1.shape[0]
+    gains = np.zeros((n, m))
+    covs = np.empty((n, m, m))
+    changes = np.ones(n, dtype=bool)
+    missing = np.flatnonzero(~ok)
+    p = p0.copy()
+    k = 0
+    while k < n:
+        if k > 0 or predict:
+            p = f1 @ p @ f1.T + q1
+        if ok[k]:
+            gain = p[:, 0] / (p[0, 0] + r)
+            p = p - gain[:, None] * p[None, 0, :]
+            gains[k] = gain
+        covs[k] = p
+        if k > 0 and ok[k] and ok[k - 1] and np.all(np.abs(p - covs[k - 1]) <= 1e-14 * np.abs(p).max()):
+            changes[k] = False
+            stop = missing[np.searchsorted(missing, k)] if missing.size and missing[-1] > k else n
+            gains[k + 1:stop] = gains[k]
+            covs[k + 1:stop] = p
+            changes[k + 1:stop] = False
+            k = stop
+            continue
+        k += 1
+    return gains, covs, changes
+
+
+def _linear_recursion(a: np.ndarray, b: np.ndarray, x_start: np.ndarray) -> np.ndarray:
+    """All x_k of ``x_k = a_k x_{k-1} + b_k`` (k = 0 .. N-1, x_{-1} = ``x_start``), batched.
+
+    Args:
+        a: (N, m, m) per-frame matrices (shared by the J sequences); b: (N, J, m); x_start: (J, m).
+
+    Returns:
+        (N, J, m). The frames are cut into about sqrt(N) blocks: each block is solved from zero for
+        all blocks at once (with the products of its matrices), then the block starts are chained,
+        then added back: O(N) work in about 2 sqrt(N) numpy steps. Equal to the frame-by-frame
+        recursion to rounding (contracting filters: 1e-15 relative).
+    """
+    n, m = a.shape[0], a.shape[1]
+    j = b.shape[1]
+    if n == 0:
+        return np.empty((0, j, m))
+    size = max(1, int(np.ceil(np.sqrt(n))))
+    blocks = -(-n // size)
+    pad = blocks * size - n
+    if pad:
+        a = np.concatenate([a, np.broadcast_to(np.eye(m), (pad, m, m))])
+        b = np.concatenate([b, np.zeros((pad, j, m))])
+    a = a.reshape(blocks, size, m, m)
+    b = b.reshape(blocks, size, j, m)
+    local = np.empty((blocks, size, j, m))
+    prod = np.empty((blocks, size, m, m))
+    local[:, 0], prod[:, 0] = b[:, 0], a[:, 0]
+    for i in range(1, size):
+        local[:, i] = local[:, i - 1] @ np.swapaxes(a[:, i], -1, -2) + b[:, i]
+        prod[:, i] = a[:, i] @ prod[:, i - 1]
+    starts = np.empty((blocks, j, m))
+    x = np.asarray(x_start, dtype=float)
+    for blk in range(blocks):
+        starts[blk] = x
+        x = x @ prod[blk, -1].T + local[blk, -1]
+    out = local + starts[:, None] @ np.swapaxes(prod, -1, -2)
+    return out.reshape(blocks * size, j, m)[:n]
+
+
+def _smooth_offline_loop(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
+                         measurement_std: float = DEFAULT_MEASUREMENT_STD,
+                         process_std: float | None = None) -> SmoothedJoints:
+    """The frame-by-frame reference of :func:`smooth_offline` (the tests compare the two)."""
     angles = np.asarray(angles, dtype=float)
     n, j = angles.shape
     valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
@@ -178,19 +379,45 @@ class CausalJointFilter:
     def __init__(self, first: np.ndarray, fps: float, model: str = "cv",
                  measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None):
         first = np.asarray(first, dtype=float)
-        self._kf, self._m = _make_filter(first, 1.0 / fps, model, measurement_std, process_std)
+        # the stacked filter (filterpy's, :func:`_make_filter`) per joint block: (J, m) states,
+        # (J, m, m) covariances; equal to it to rounding (tests/test_smoothing.py)
+        self._f, self._q, self._x, self._p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
+        self._ft = self._f.T.copy()
+        self._r = measurement_std**2
         self._n = first.shape[0]
         self._std = measurement_std
         self._started = False
+        self._steady: np.ndarray | None = None          # the steady-state gain, once reached
+        self._p_filtered: np.ndarray | None = None      # the last all-measured filtered covariance
 
     def step(self, angles: np.ndarray, valid: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         angles = np.asarray(angles, dtype=float)
-        mask = np.ones(self._n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+        x, p = self._x, self._p
+        all_valid = valid is None or bool(np.all(valid))
         if self._started:
-            self._kf.predict()
+            x = x @ self._ft
+            if all_valid and self._steady is not None:
+                # steady state (the covariance a fixed point, to 1e-14): its gain, no covariance work
+                x = x + self._steady * (angles - x[:, 0])[:, None]
+                self._x = x
+                return x[:, 0].copy(), x[:, 1].copy()
+            p = self._f @ p @ self._ft + self._q
         self._started = True
-        _update_masked(self._kf, angles, mask, self._std)
-        x = self._kf.x.reshape(self._n, self._m)
+        gain = p[:, :, 0] / (p[:, 0, 0] + self._r)[:, None]            # (J, m)
+        correction = gain[:, :, None] * p[:, None, 0, :]
+        if all_valid:
+            x = x + gain * (angles - x[:, 0])[:, None]
+            p = p - correction
+            last = self._p_filtered
+            if last is not None and np.all(np.abs(p - last) <= 1e-14 * np.abs(p).max()):
+                self._steady = gain
+            self._p_filtered = p
+        else:
+            ok = np.asarray(valid, dtype=bool)
+            x = x + gain * np.where(ok, angles - x[:, 0], 0.0)[:, None]
+            p = p - np.where(ok[:, None, None], correction, 0.0)
+            self._steady = self._p_filtered = None
+        self._x, self._p = x, p
         return x[:, 0].copy(), x[:, 1].copy()
 
 

@@ -30,6 +30,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import uuid
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -76,16 +79,15 @@ class Trajectory:
         path = Path(path)
         fmt = format or ("csv" if path.suffix.lower() == ".csv" else "npz")
         if fmt == "npz":
-            buf = io.BytesIO()
-            np.savez_compressed(
-                buf, fps=np.float64(self.fps), robot=np.str_(self.robot), joint_names=np.array(self.joint_names),
-                base_position=self.base_position, base_orientation=self.base_orientation,
-                joint_positions=self.joint_positions, joint_velocities=self.joint_velocities,
-                com=self.com, zmp=self.zmp, support_polygon=self.support_polygon,
-                metadata=np.str_(json.dumps(self.metadata, default=_json_default)),
-                format_version=np.int64(FORMAT_VERSION))
-            data = buf.getvalue()
-        elif fmt == "csv":
+            _write_npz(path, {
+                "fps": np.float64(self.fps), "robot": np.str_(self.robot), "joint_names": np.array(self.joint_names),
+                "base_position": self.base_position, "base_orientation": self.base_orientation,
+                "joint_positions": self.joint_positions, "joint_velocities": self.joint_velocities,
+                "com": self.com, "zmp": self.zmp, "support_polygon": self.support_polygon,
+                "metadata": np.str_(json.dumps(self.metadata, default=_json_default)),
+                "format_version": np.int64(FORMAT_VERSION)})
+            return path
+        if fmt == "csv":
             data = self._csv_text().encode()
         else:
             raise ValueError(f"unknown trajectory format {fmt!r} (npz or csv)")
@@ -107,6 +109,24 @@ class Trajectory:
         for row in table:
             writer.writerow([f"{v:.9g}" for v in row])
         return out.getvalue()
+
+
+def _write_npz(path: Path, arrays: dict[str, Any]) -> None:
+    """The arrays as a compressed NPZ (what ``np.savez_compressed`` writes, at zlib level 1: about
+    1.5x faster, 5 % larger), streamed array by array into a temporary file in the same folder that
+    then replaces ``path`` (no whole-file buffer; a failed write leaves nothing behind)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+            for name, value in arrays.items():
+                with archive.open(f"{name}.npy", "w", force_zip64=True) as entry:
+                    np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _json_default(obj):

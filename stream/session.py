@@ -23,8 +23,34 @@ from ik.robot import Robot, load_robot
 from retarget.calibration import reference_frames
 from retarget.errors import InputError, OptionError
 from retarget.limiter import DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, Limiter
-from retarget.mapping import chain_models, decompose
+from retarget.mapping import FrameDecomposer, chain_models
 from retarget.smoothing import DEFAULT_MEASUREMENT_STD, CausalJointFilter
+
+
+def _quat_basis() -> np.ndarray:
+    """(16, 9): row-major rotation matrix entries as linear combinations of the products q_a q_b."""
+    x, y, z, w = range(4)
+    terms = [
+        [(x, x, 1), (y, y, -1), (z, z, -1), (w, w, 1)], [(x, y, 2), (z, w, -2)], [(x, z, 2), (y, w, 2)],
+        [(x, y, 2), (z, w, 2)], [(x, x, -1), (y, y, 1), (z, z, -1), (w, w, 1)], [(y, z, 2), (x, w, -2)],
+        [(x, z, 2), (y, w, -2)], [(y, z, 2), (x, w, 2)], [(x, x, -1), (y, y, -1), (z, z, 1), (w, w, 1)],
+    ]
+    basis = np.zeros((16, 9))
+    for entry, combo in enumerate(terms):
+        for a, b, c in combo:
+            basis[4 * a + b, entry] += c
+    return basis
+
+
+_QUAT_BASIS = _quat_basis()
+
+
+def _quat_matrices(quats: np.ndarray) -> np.ndarray:
+    """Rotation matrices (S, 3, 3) of quaternions (S, 4) x, y, z, w (normalised here): what
+    ``scipy.spatial.transform.Rotation.from_quat(q).as_matrix()`` gives (to rounding), in three
+    numpy calls (the entries are fixed combinations of the products q_a q_b)."""
+    q = quats / np.sqrt(np.sum(quats * quats, axis=-1, keepdims=True))
+    return ((q[:, :, None] * q[:, None, :]).reshape(-1, 16) @ _QUAT_BASIS).reshape(-1, 3, 3)
 
 
 @dataclass
@@ -108,11 +134,13 @@ class StreamingRetargeter:
         self.velocity_factor = velocity_factor
         self.max_gap = max_gap
         self.chains = chain_models(self.robot)
+        self._solvers = [FrameDecomposer(chain) for chain in self.chains]
         self._driven = np.zeros(self.robot.n_joints, dtype=bool)
         for chain in self.chains:
             self._driven[chain.joints] = True
         self.stats = StreamStats()
         self._offsets: dict[str, np.ndarray] | None = None
+        self._plans: dict[tuple[str, ...], tuple] = {}
         self._last_time: float | None = None
 
     @property
@@ -138,6 +166,10 @@ class StreamingRetargeter:
         for chain in self.chains:
             if chain.spec.relative:
                 self._reference[chain.name] = first[chain.joints].copy()
+        rel = [chain.joints for chain in self.chains if chain.name in self._reference]
+        self._relative_idx = np.concatenate(rel) if rel else np.zeros(0, dtype=int)
+        self._relative_ref = (np.concatenate([self._reference[c.name] for c in self.chains if c.name in self._reference])
+                              if rel else np.zeros(0))
         self._filter = CausalJointFilter(self._relative(first), self.fps, measurement_std=self.measurement_std)
         limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, self.velocity_factor)
         self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits, DEFAULT_ZONE)
@@ -149,28 +181,60 @@ class StreamingRetargeter:
         self._prev_target = self._limiter.position.copy()
 
     def _map(self, frame: TrackerFrame) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute chain angles (J,) and a per-joint measured mask (J,) for one frame."""
-        angles = self._angles.copy()
-        measured = np.zeros(self.robot.n_joints, dtype=bool)
-        rot = {}
-        for seg, (_, quat, ok) in frame.poses.items():
-            if ok and seg in self._offsets:
-                rot[seg] = Rotation.from_quat(quat).as_matrix() @ self._offsets[seg]
-        for chain in self.chains:
+        """Absolute chain angles (J,) and a per-joint measured mask (J,) for one frame.
+
+        One batched quaternion-to-matrix conversion for the frame's segments and one batched
+        product for the chains' relative rotations (the index arrays cached per set of segments);
+        each chain is then decomposed in scalar arithmetic (:class:`retarget.mapping.FrameDecomposer`:
+        numpy's per-call overhead would dominate).
+        """
+        segs = tuple(seg for seg, (_, _, ok) in frame.poses.items() if ok and seg in self._offsets)
+        plan = self._plans.get(segs)
+        if plan is None:
+            plan = self._plans[segs] = self._plan(segs)
+        offsets, parents, children, work = plan
+        angles = self._angles.tolist()
+        measured = [False] * self.robot.n_joints
+        rot = None
+        if segs:
+            rot = _quat_matrices(np.array([frame.poses[seg][1] for seg in segs], dtype=float)) @ offsets
+        if work:
+            rel = (np.swapaxes(rot[parents], -1, -2) @ rot[children]).reshape(len(work), 9).tolist()
+            previous = angles.copy()
+            for (solver, idx, span), r in zip(work, rel, strict=True):
+                if span is not None:                      # contiguous joints: slices
+                    angles[span] = solver.solve(r, previous[span])
+                    measured[span] = [True] * len(idx)
+                    continue
+                for i, v in zip(idx, solver.solve(r, [previous[i] for i in idx]), strict=True):
+                    angles[i] = v
+                    measured[i] = True
+        self._angles = np.array(angles)
+        self._pelvis = rot[segs.index("pelvis")] if rot is not None and "pelvis" in segs else None
+        return self._angles, np.array(measured)
+
+    def _plan(self, segs: tuple[str, ...]):
+        """For a set of measured segments: their stacked offsets (S, 3, 3), the parent and child
+        rows of every chain they cover, and those chains' solvers and joint indices."""
+        offsets = np.stack([self._offsets[seg] for seg in segs]) if segs else np.zeros((0, 3, 3))
+        parents, children, work = [], [], []
+        for chain, solver in zip(self.chains, self._solvers, strict=True):
             p, c = chain.spec.parent_segment, chain.spec.child_segment
-            if p in rot and c in rot:
-                rel = rot[p].T @ rot[c]
-                angles[chain.joints] = decompose(rel[None], chain, previous=self._angles[chain.joints])[0]
-                measured[chain.joints] = True
-        self._angles = angles
-        self._pelvis = rot.get("pelvis")
-        return angles, measured
+            if p in segs and c in segs:
+                parents.append(segs.index(p))
+                children.append(segs.index(c))
+                idx = [int(i) for i in chain.joints]
+                span = slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[-1] + 1)) else None
+                work.append((solver, idx, span))
+        return offsets, np.array(parents, dtype=int), np.array(children, dtype=int), work
 
     def _relative(self, angles: np.ndarray) -> np.ndarray:
+        """Relative chains' angles: standing + (angles - their first-frame angles)."""
         out = angles.copy()
-        for chain in self.chains:
-            if chain.name in self._reference:
-                out[chain.joints] = self._standing[chain.joints] + angles[chain.joints] - self._reference[chain.name]
+        if not hasattr(self, "_relative_idx"):            # during _start: no reference yet
+            return out
+        idx = self._relative_idx
+        out[idx] = self._standing[idx] + angles[idx] - self._relative_ref
         return out
 
     # ------------------------------------------------------------------------------------------

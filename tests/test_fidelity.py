@@ -52,3 +52,28 @@ def test_translation_and_yaw_invariant():
 def test_azimuth_ignored_for_hanging_arms():
     report = compare(points(0, 5), points(0, 5))
     assert report["left_arm_azimuth"]["frames"] == 0
+
+
+def test_batched_joint_placements_equal_pinocchio():
+    """retarget.fidelity.joint_placements is Pinocchio's forward kinematics, all frames at once."""
+    import pinocchio as pin
+
+    from ik.robot import load_robot
+    from retarget.fidelity import joint_placements
+
+    for name in ("talos", "g1"):
+        robot = load_robot(name)
+        model, data = robot.model, robot.model.createData()
+        rng = np.random.default_rng(4)
+        qs = np.tile(robot.q_standing, (40, 1))
+        qs[:, :3] += rng.normal(0.0, 0.3, (40, 3))
+        quat = rng.normal(size=(40, 4))
+        qs[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+        qs[:, robot.idx_q] = robot.lower + (robot.upper - robot.lower) * rng.uniform(size=(40, robot.n_joints))
+        ids = list(range(1, model.njoints))
+        rots, trans = joint_placements(model, qs, ids)
+        for k, q in enumerate(qs):
+            pin.forwardKinematics(model, data, q)
+            for j in ids:
+                assert np.abs(rots[j][k] - data.oMi[j].rotation).max() < 1e-12
+                assert np.abs(trans[j][k] - data.oMi[j].translation).max() < 1e-12

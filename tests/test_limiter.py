@@ -62,3 +62,20 @@ def test_bad_options():
         limit(np.zeros((3, 3)), 0.0, LIMITS)
     with pytest.raises(OptionError):
         limit(np.zeros((3, 3)), 30.0, LIMITS, zone=0.0)
+
+
+@pytest.mark.parametrize("scale", [0.002, 0.02, 0.2])
+def test_batched_run_equals_frame_steps(scale):
+    """Limiter.run (free and pinned stretches vectorised) is Limiter.step frame by frame."""
+    from retarget.limiter import _limit_loop
+
+    rng = np.random.default_rng(8)
+    limits = JointLimits.from_model(-np.ones(12), np.ones(12), np.full(12, 2.0))
+    targets = 0.4 * np.cumsum(rng.normal(0.0, scale, (3000, 12)), axis=0)
+    targets[:, 3] = -5.0                         # held beyond a limit: pinned
+    targets[1000:1200, 4] = 3.0                  # a jump beyond the other limit and back
+    ours = limit(targets, 100.0, limits, start=np.zeros(12))
+    ref = _limit_loop(targets, 100.0, limits, start=np.zeros(12))
+    assert np.abs(ours.positions - ref.positions).max() < 1e-12
+    assert np.abs(ours.velocities - ref.velocities).max() < 1e-9
+    assert np.array_equal(ours.limited_frames, ref.limited_frames)

@@ -79,3 +79,54 @@ def test_parallel_axes_rejected(tmp_path):
     robot = load_robot(profile=path, urdf=load_robot("talos").profile.urdf)
     with pytest.raises(ProfileError, match="left_knee"):
         chain_models(robot)
+
+
+def _branch_cases():
+    """Branch sets (B, N, k) that switch often: noisy, wrapping, outside the limits, coinciding."""
+    rng = np.random.default_rng(11)
+    for chain in [c for name in ("talos", "g1") for c in chain_models(load_robot(name))]:
+        k = len(chain.axes)
+        n = 3000
+        walk = np.cumsum(rng.normal(0.0, 0.15, (n, k)), axis=0) + chain.neutral
+        rots = chain.rotation(walk)
+        yield chain, None, rots
+        jumps = rng.uniform(-np.pi, np.pi, (n, k)) + chain.neutral
+        yield chain, np.array(chain.lower), chain.rotation(jumps)
+
+
+@pytest.mark.parametrize("case", list(_branch_cases()), ids=lambda c: f"{c[0].name}-{len(c[0].axes)}-{'prev' if c[1] is not None else 'walk'}")
+def test_batched_branch_pick_equals_frame_loop(case):
+    from retarget.mapping import _continuous, _continuous_loop, davenport_angles
+
+    chain, previous, rots = case
+    if len(chain.axes) == 3:
+        branches = davenport_angles(rots, *chain.axes)
+    else:
+        branches = np.stack([np.unwrap(np.random.default_rng(rots.shape[0]).uniform(-9, 9, (rots.shape[0], len(chain.axes))),
+                                       axis=0)])
+    if previous is not None:
+        previous = previous[:len(chain.axes)]
+    got = _continuous(branches, chain, previous)
+    want = _continuous_loop(branches, chain, previous)
+    assert np.abs(got - want).max() < 1e-12
+    # coinciding branches (gimbal-like ties) and a single frame
+    both = np.stack([branches[0], branches[0]])
+    assert np.abs(_continuous(both, chain) - _continuous_loop(both, chain)).max() < 1e-12
+    assert np.abs(_continuous(branches[:, :1], chain, previous) - _continuous_loop(branches[:, :1], chain, previous)).max() < 1e-12
+
+
+@pytest.mark.parametrize("chain", list(_chains()))
+def test_frame_decomposer_equals_decompose(chain):
+    """The scalar one-frame path of live streams gives decompose(..., previous) to rounding."""
+    from retarget.mapping import FrameDecomposer
+
+    rng = np.random.default_rng(2)
+    k = len(chain.axes)
+    solver = FrameDecomposer(chain)
+    angles = chain.lower + (chain.upper - chain.lower) * rng.uniform(-0.1, 1.1, (150, k))
+    previous = chain.lower + (chain.upper - chain.lower) * rng.uniform(-0.2, 1.2, (150, k))
+    rots = chain.rotation(angles)
+    for i in range(len(rots)):
+        want = decompose(rots[i:i + 1], chain, previous[i])[0]
+        got = solver.solve(rots[i].tolist(), list(previous[i]))
+        assert np.abs(np.array(got) - want).max() < 1e-8

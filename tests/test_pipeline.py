@@ -131,3 +131,25 @@ def test_output_fps_resamples_the_capture():
     assert s["position_limit_violations"] == 0 and s["velocity_limit_violations"] == 0
     with pytest.raises(OptionError):
         convert(motion, "talos", output_fps=0.0)
+
+
+@pytest.mark.parametrize("stabilise", [True, False])
+def test_chunked_conversion_equals_whole_clip(stabilise):
+    """Chunks of 97 frames (mapping, smoothing lookahead, limiter, balance, evaluation) change nothing."""
+    from retarget import load_motion
+    from tests.conftest import require
+
+    clip = require(DATA / "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh")
+    motion = load_motion(clip)
+    robot = load_robot("talos")
+    whole = convert(motion, robot, chunk_frames=10**9, stabilise=stabilise)
+    parts = convert(motion, robot, chunk_frames=97, stabilise=stabilise)
+    for name in ("base_position", "base_orientation", "joint_positions", "com", "support_polygon"):
+        assert np.abs(getattr(whole, name) - getattr(parts, name)).max() < 1e-9, name
+    assert np.abs(whole.joint_velocities - parts.joint_velocities).max() < 1e-7
+    assert np.abs(whole.zmp - parts.zmp).max() < 1e-7
+    sw, sp = whole.metadata["summary"], parts.metadata["summary"]
+    for key in ("zmp_margin_min_mm", "sole_drift_mm", "zmp_centre_distance_max_mm"):
+        assert sp[key] == pytest.approx(sw[key], rel=1e-6, abs=1e-9)
+    assert sp["fidelity"]["overall"]["mean"] == pytest.approx(sw["fidelity"]["overall"]["mean"], rel=1e-9)
+    assert sp["limiter_frames"] == sw["limiter_frames"] and sp["frames"] == sw["frames"]

@@ -102,3 +102,67 @@ def test_batched_offline_filter_equals_filterpy():
         ref = ref.reshape(len(meas), 3, m)
         assert np.allclose(ours.positions, ref[..., 0], atol=1e-9)
         assert np.allclose(ours.velocities, ref[..., 1], atol=1e-9)
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+@pytest.mark.parametrize("fps", [30.0, 120.0])
+def test_batched_offline_equals_frame_loop(model, fps):
+    """Shared covariances, the filled steady state and the blocked recursions change nothing."""
+    from retarget.smoothing import _smooth_offline_loop
+
+    rng = np.random.default_rng(3)
+    angles = np.cumsum(rng.normal(0.0, 0.05, (2501, 6)), axis=0)
+    valid = rng.uniform(size=angles.shape) > 0.05      # scattered dropouts
+    valid[:, 0] = True                                 # one joint always measured (steady state)
+    valid[400:700, 3] = False                          # a long dropout
+    valid[:5, 4] = False                               # not measured at the start
+    angles[~valid] = np.nan                            # unmeasured values must not leak in
+    ours = smooth_offline(angles, fps, valid=valid, model=model)
+    ref = _smooth_offline_loop(angles, fps, valid=valid, model=model)
+    assert np.abs(ours.positions - ref.positions).max() < 1e-9
+    assert np.abs(ours.velocities - ref.velocities).max() < 1e-9
+    assert np.abs(ours.accelerations - ref.accelerations).max() < 1e-9
+    for n in (2, 3, 17):
+        short, ref = smooth_offline(angles[:n], fps, valid[:n], model), _smooth_offline_loop(angles[:n], fps, valid[:n], model)
+        assert np.allclose(short.positions, ref.positions, atol=1e-12, equal_nan=True)
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+@pytest.mark.parametrize("fps", [30.0, 120.0, 1000.0])
+def test_chunked_offline_equals_whole_clip(model, fps):
+    """Bounded-memory chunks (exact forward carry, RTS lookahead) give the whole-clip smoother."""
+    from retarget.smoothing import smooth_offline_chunks
+
+    rng = np.random.default_rng(5)
+    angles = np.cumsum(rng.normal(0.0, 0.05, (6001, 5)), axis=0)
+    valid = rng.uniform(size=angles.shape) > 0.02
+    valid[:, 0] = True
+    valid[2900:3400, 2] = False                        # a dropout across a chunk border
+    angles[~valid] = np.nan
+    whole = smooth_offline(angles, fps, valid=valid, model=model)
+    for chunk in (700, 3000):
+        parts = list(smooth_offline_chunks(angles, fps, valid, model, chunk=chunk))
+        assert [p[0] for p in parts] == list(range(0, 6001, chunk))
+        states = np.concatenate([p[2] for p in parts])
+        assert np.abs(states[..., 0] - whole.positions).max() < 1e-9
+        assert np.abs(states[..., 1] - whole.velocities).max() < 1e-9 * fps
+
+
+def test_causal_block_filter_equals_filterpy():
+    """The per-joint block filter of CausalJointFilter is filterpy's stacked filter."""
+    from retarget.smoothing import _make_filter, _update_masked
+
+    _, _, meas = signal(seconds=2.0)
+    valid = np.ones_like(meas, dtype=bool)
+    valid[10:14, 1] = False
+    valid[30:33] = False
+    for model in ("cv", "ca"):
+        kf, m = _make_filter(meas[0], 1.0 / FPS, model, 0.02, None)
+        ours = CausalJointFilter(meas[0], FPS, model=model)
+        for k in range(len(meas)):
+            if k:
+                kf.predict()
+            _update_masked(kf, meas[k], valid[k], 0.02)
+            pos, vel = ours.step(meas[k], valid[k])
+            ref = kf.x.reshape(-1, m)
+            assert np.abs(pos - ref[:, 0]).max() < 1e-9 and np.abs(vel - ref[:, 1]).max() < 1e-9

@@ -87,3 +87,41 @@ def test_missing_segments_are_predicted():
     assert session.stats.missing_segments == 10
     assert "right_forearm" in out[25].predicted
     check_invariants(session, out)
+
+
+def test_quaternion_matrices_equal_scipy():
+    from scipy.spatial.transform import Rotation
+
+    from stream.session import _quat_matrices
+
+    q = np.random.default_rng(1).normal(size=(50, 4))
+    assert np.abs(_quat_matrices(q) - Rotation.from_quat(q).as_matrix()).max() < 1e-15
+
+
+def test_scalar_frame_mapping_equals_batch_decomposition():
+    """The session's one-frame mapping (scalar chains) is decompose() with continuity."""
+    from scipy.spatial.transform import Rotation
+
+    from retarget.mapping import decompose
+    from stream.session import StreamingRetargeter, TrackerFrame
+
+    rng = np.random.default_rng(2)
+    session = StreamingRetargeter("talos", fps=30.0)
+    segments = {c.spec.parent_segment for c in session.chains} | {c.spec.child_segment for c in session.chains}
+    poses = {s: (rng.normal(size=3), Rotation.random(random_state=rng).as_quat(), True) for s in segments}
+    poses["pelvis"] = (np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), True)
+    poses["chest"] = (np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.0, 0.0, 1.0]), True)
+    session.push(TrackerFrame(0.0, poses))
+    previous = session._angles.copy()
+    moved = {s: (p, (Rotation.from_quat(q) * Rotation.from_rotvec(rng.normal(0, 0.2, 3))).as_quat(), ok)
+             for s, (p, q, ok) in poses.items()}
+    angles, measured = session._map(TrackerFrame(1 / 30, moved))
+    rot = {s: Rotation.from_quat(q).as_matrix() @ session._offsets[s] for s, (_, q, _) in moved.items()
+           if s in session._offsets}
+    mapped = [c for c in session.chains if c.spec.parent_segment in rot and c.spec.child_segment in rot]
+    assert len(mapped) >= 10
+    for chain in mapped:
+        rel = rot[chain.spec.parent_segment].T @ rot[chain.spec.child_segment]
+        want = decompose(rel[None], chain, previous=previous[chain.joints])[0]
+        assert np.abs(angles[chain.joints] - want).max() < 1e-8
+        assert measured[chain.joints].all()

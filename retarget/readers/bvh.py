@@ -35,6 +35,7 @@ up to the scale and world rotation asked for.
 
 from __future__ import annotations
 
+import io
 import math
 import re
 import warnings
@@ -305,6 +306,28 @@ def _parse_motion(lines: Sequence[str], motion_line: int, n_channels: int, src: 
     if len(data) > n_frames:
         raise InputError(src, f"line {data[n_frames][0]}",
                          f"'Frames: {n_frames}' but the file has {len(data)} frame lines")
+    values = _fast_values(data, n_frames, n_channels)
+    if values is None:
+        values = _checked_values(data, n_frames, n_channels, src)
+    finite = np.isfinite(values).all(axis=1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise InputError(src, f"line {data[k][0]}", f"frame {k} has a non-finite value")
+    return n_frames, frame_time, values
+
+
+def _fast_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int) -> np.ndarray | None:
+    """(N, C) frame values parsed in one C call, or None when any line is not plain numbers with the
+    right count (then :func:`_checked_values` parses them again and names the faulty line)."""
+    try:
+        values = np.loadtxt(io.StringIO("\n".join(line for _, line in data)), dtype=float, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    return values if values.shape == (n_frames, n_channels) else None
+
+
+def _checked_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int, src: str | None) -> np.ndarray:
+    """(N, C) frame values parsed token by token, raising InputError at the first faulty line."""
     rows = [line.split() for _, line in data]
     counts = np.fromiter((len(r) for r in rows), dtype=int, count=len(rows))
     wrong = np.flatnonzero(counts != n_channels)
@@ -323,12 +346,7 @@ def _parse_motion(lines: Sequence[str], motion_line: int, n_channels: int, src: 
                 except ValueError:
                     raise InputError(src, f"line {data[k][0]}", f"frame {k}: {tok[:30]!r} is not a number") from None
         raise InputError(src, None, "malformed number in the MOTION section") from None
-    values = values.reshape(n_frames, n_channels)
-    finite = np.isfinite(values).all(axis=1)
-    if not finite.all():
-        k = int(np.flatnonzero(~finite)[0])
-        raise InputError(src, f"line {data[k][0]}", f"frame {k} has a non-finite value")
-    return n_frames, frame_time, values
+    return values.reshape(n_frames, n_channels)
 
 
 def read_bvh(path: str | Path) -> BvhClip:
@@ -399,11 +417,24 @@ def _axis_matrices(axis: str, degrees: np.ndarray) -> np.ndarray:
 
 def _euler_matrices(axes: str, degrees: np.ndarray) -> np.ndarray:
     """(M, 3, 3) products of intrinsic rotations about ``axes`` by ``degrees`` (M, len(axes)):
-    ``R = R_axes[0] @ R_axes[1] @ ...`` (the BVH channel order)."""
-    m = degrees.shape[0]
-    out = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
-    for c, axis in enumerate(axes):
-        out = out @ _axis_matrices(axis, degrees[:, c])
+    ``R = R_axes[0] @ R_axes[1] @ ...`` (the BVH channel order).
+
+    Right-multiplying by a rotation about axis i mixes only columns j, k (``c A_j + s A_k``,
+    ``c A_k - s A_j``), so each further factor costs four products instead of a 3x3 matrix
+    product (the same sums as the product: the skipped terms are exact zeros).
+    """
+    out = _axis_matrices(axes[0], degrees[:, 0]) if axes else np.broadcast_to(np.eye(3), (degrees.shape[0], 3, 3)).copy()
+    rad = np.radians(degrees)
+    with np.errstate(invalid="ignore", over="ignore"):
+        cos, sin = np.cos(rad), np.sin(rad)
+    for col, axis in enumerate(axes[1:], start=1):
+        i = "XYZ".index(axis)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        c, s = cos[:, col, None], sin[:, col, None]
+        a_j, a_k = out[:, :, j].copy(), out[:, :, k]
+        with np.errstate(invalid="ignore", over="ignore"):
+            out[:, :, j] = a_j * c + a_k * s
+            out[:, :, k] = a_j * -s + a_k * c
     return out
 
 
@@ -413,19 +444,54 @@ def forward_kinematics(clip: BvhClip) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         positions (N, J, 3): each joint's origin; rotations (N, J, 3, 3): each joint frame's
         orientation in the file world (End Sites take their parent's).
+
+    Joint by joint on contiguous (N, ...) arrays: a constant offset is applied as three column
+    products, each rotation channel as a rotation of two columns of the parent's frame (the
+    intrinsic product R_parent R_1 R_2 R_3 without building R_1 R_2 R_3), a joint without rotation
+    channels takes its parent's frame. Equal to composing :func:`local_poses` to rounding.
     """
-    trans, rots = local_poses(clip)
-    pos = np.empty_like(trans)
-    glob = np.empty_like(rots)
-    for j, joint in enumerate(clip.joints):
-        p = joint.parent
-        if p < 0:
-            pos[:, j] = trans[:, j]
-            glob[:, j] = rots[:, j]
-        else:
-            pos[:, j] = pos[:, p] + (glob[:, p] @ trans[:, j, :, None])[..., 0]
-            glob[:, j] = glob[:, p] @ rots[:, j]
-    return pos, glob
+    n = clip.n_frames
+    motion = clip.motion
+    starts = clip.channel_starts()
+    positions: list[np.ndarray] = []
+    rotations: list[np.ndarray] = []
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+    with np.errstate(invalid="ignore", over="ignore"):  # absurd values give NaN, caught by the caller
+        for j, joint in enumerate(clip.joints):
+            offset = np.asarray(joint.offset, dtype=float)
+            moved = {POSITION_CHANNELS[ch]: int(starts[j] + c) for c, ch in enumerate(joint.channels)
+                     if ch in POSITION_CHANNELS}
+            turns = [(ROTATION_CHANNELS[ch], int(starts[j] + c)) for c, ch in enumerate(joint.channels)
+                     if ch in ROTATION_CHANNELS]
+            p = joint.parent
+            r_parent = eye if p < 0 else rotations[p]
+            if moved:
+                t = np.tile(offset, (n, 1))
+                for axis, col in moved.items():
+                    t[:, axis] = motion[:, col]
+                pos = t.copy() if p < 0 else positions[p] + (r_parent @ t[:, :, None])[..., 0]
+            elif p < 0:
+                pos = np.tile(offset, (n, 1))
+            else:
+                pos = positions[p].copy()
+                for c in range(3):
+                    if offset[c] != 0.0:
+                        pos += r_parent[:, :, c] * offset[c]
+            if turns:
+                rot = np.array(r_parent, dtype=float, copy=True)
+                for axis, col in turns:
+                    i = "XYZ".index(axis)
+                    a, b = (i + 1) % 3, (i + 2) % 3
+                    angle = np.radians(motion[:, col])
+                    cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+                    col_a, col_b = rot[:, :, a].copy(), rot[:, :, b]
+                    rot[:, :, a] = col_a * cos + col_b * sin
+                    rot[:, :, b] = col_a * -sin + col_b * cos
+            else:
+                rot = r_parent
+            positions.append(pos)
+            rotations.append(rot)
+    return np.stack(positions, axis=1), np.stack(rotations, axis=1)
 
 
 # --- loading ------------------------------------------------------------------------------------
@@ -469,7 +535,7 @@ def motion_from_clip(
         bad = ~(np.isfinite(rot).all(axis=(1, 2, 3)) & (np.abs(pos) < MAX_COORDINATE).all(axis=(1, 2)))
     if bad.any():
         raise InputError(source, f"frame {int(np.flatnonzero(bad)[0])}", "joint coordinates out of range (corrupt values?)")
-    quats = Rotation.from_matrix(rot[:, idx].reshape(-1, 3, 3)).as_quat().reshape(n, len(idx), 4)
+    quats = _matrix_quats(rot[:, idx].reshape(-1, 3, 3)).reshape(n, len(idx), 4)
     head_top = None
     if "head" in match.mapping:
         end = _first_end_site(clip, clip.index(match.mapping["head"]))
@@ -486,6 +552,33 @@ def motion_from_clip(
         info["fps_overridden"] = True
     raw = RawCapture(rate, segments, pos[:, idx], quats, np.ones((n, len(idx)), dtype=bool), head_top, info)
     return finish_motion(raw, source, fmt="bvh", unit=unit, up=up)
+
+
+def _matrix_quats(r: np.ndarray) -> np.ndarray:
+    """Quaternions (M, 4) x, y, z, w of rotation matrices (M, 3, 3), as scipy's
+    ``Rotation.from_matrix(r).as_quat()`` gives them (the largest of |x|, |y|, |z|, |w| chosen by
+    the largest of the diagonal and the trace, and positive), without its per-call checks: 5x
+    faster on the orthonormal matrices forward kinematics makes. Equal to scipy's to rounding."""
+    m00, m11, m22 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    trace = m00 + m11 + m22
+    choice = np.argmax(np.stack([m00, m11, m22, trace], axis=-1), axis=-1)
+    q = np.empty((r.shape[0], 4))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        sel = choice == i
+        rs = r[sel]
+        q[sel, i] = 1.0 - trace[sel] + 2.0 * rs[:, i, i]
+        q[sel, j] = rs[:, j, i] + rs[:, i, j]
+        q[sel, k] = rs[:, k, i] + rs[:, i, k]
+        q[sel, 3] = rs[:, k, j] - rs[:, j, k]
+    sel = choice == 3
+    rs = r[sel]
+    q[sel, 0] = rs[:, 2, 1] - rs[:, 1, 2]
+    q[sel, 1] = rs[:, 0, 2] - rs[:, 2, 0]
+    q[sel, 2] = rs[:, 1, 0] - rs[:, 0, 1]
+    q[sel, 3] = 1.0 + trace[sel]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def snap_fps(fps: float, tolerance: float = 1e-4) -> float:

@@ -201,13 +201,18 @@ def stationary(points: np.ndarray, fps: float, speed: float = STILL_SPEED,
         return np.ones(n, dtype=bool)
     w = int(min(max(1.0, round(window_s * fps)), n - 1))
     limit = speed * w / fps
-    idx = np.arange(n)
     worst = np.zeros(points.shape[:2])
-    for o in range(-w, w + 1):
-        if o == 0:
-            continue
-        other = points[np.clip(idx + o, 0, n - 1)]
-        worst = np.maximum(worst, np.linalg.norm(other - points, axis=-1))
+
+    def dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d = a - b
+        return np.sqrt(np.add.reduce(d * d, axis=-1))        # np.linalg.norm's arithmetic
+
+    for o in range(1, w + 1):
+        # frame k against k + o and k - o, clamped to the clip (slices, no gathers)
+        np.maximum(worst[:n - o], dist(points[o:], points[:n - o]), out=worst[:n - o])
+        np.maximum(worst[n - o:], dist(points[n - 1:], points[n - o:]), out=worst[n - o:])
+        np.maximum(worst[o:], dist(points[:n - o], points[o:]), out=worst[o:])
+        np.maximum(worst[:o], dist(points[:1], points[:o]), out=worst[:o])
     return np.all(worst < limit, axis=1)
 
 
