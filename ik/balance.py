@@ -61,6 +61,18 @@ class BalanceOptions:
             ground wrench's tangential force stays in the friction pyramid and its vertical moment
             about the polygon centre below ``friction x r x f_z`` (r: half the distance between the
             soles), so the feet can hold the motion without sliding or twisting.
+        friction_model: ``"total"`` (the bound above) or ``"feet"`` (the exact contact wrench cone of the
+            two soles, :mod:`stabiliser.wrench_cone`; on the real clips it changed the physics check's
+            slip by less than its run-to-run spread, so it stays an option).
+        twist_radius: the lever (m) the QP first assumes the soles resist a twist with (the vertical
+            moment bound ``friction x twist_radius x f_z``, tangential rows as above); frames where
+            that cannot be met are solved again with the lever between the feet (``yaw_radius``, half
+            the distance between the sole centres). None: the lever between the feet only;
+            ``"profile"`` (default): the robot profile's ``balance: twist_radius`` (TALOS 0.01 m; G1
+            none: with it the narrow-footed G1's kick became infeasible and diverged). In
+            MuJoCo the soles of a robot under joint servos resist twist mostly by their own friction,
+            not by the lever between them: with 0.01 m TALOS's foot slip on the kick fell from 13.2
+            to 3.3 mm and on CMU 131_01 from 7.1 to 2.2 mm, with the same imitation fidelity.
         load_share: the least fraction of the weight each foot must carry (default 0: off; 0.2 cut the
             physics check's foot slip on the kick from 13 to 11 mm but made the G1 kick infeasible
             and unstable, so it stays an option): the ZMP stays
@@ -88,6 +100,7 @@ class BalanceOptions:
     zmp_iterations: int = 8
     friction: float = 0.7
     friction_model: str = "total"
+    twist_radius: float | str | None = "profile"
     load_share: float = 0.0
     sole_projection: bool = True
     engine: str = "auto"
@@ -171,6 +184,13 @@ class BalanceTracker:
             self._friction_rows = feet_wrench_cone(placements, corners, opts.friction)
         elif opts.friction > 0:
             self._friction_rows = friction_rows(self.centre, opts.friction, self.yaw_radius)
+        self._twist_rows = None
+        twist = robot.profile.balance.get("twist_radius") if opts.twist_radius == "profile" else opts.twist_radius
+        if isinstance(twist, str) or (twist is not None and not twist > 0):
+            raise OptionError(f"twist radius must be a positive number of metres, None or 'profile', got {twist!r}")
+        if opts.friction > 0 and twist is not None and twist < self.yaw_radius:
+            self._twist_rows = friction_rows(self.centre, opts.friction, float(twist))
+        self._active_rows = self._friction_rows
         self.soles = [FrameTask(fid, self.config.frame_placement(fid).copy(), gain=opts.sole_gain * fps)
                       for fid in robot.sole_frame_ids.values()]
         self.com_height = float(self.config.com[2])
@@ -239,7 +259,7 @@ class BalanceTracker:
             if base_orientation is None:
                 return self._core.step(target, velocity)
             return self._core.step(target, velocity, np.asarray(base_orientation, dtype=float))
-        opts, model, robot, config, fps, dt = self.opts, self.model, self.robot, self.config, self.fps, self.dt
+        opts, model, robot, config, fps = self.opts, self.model, self.robot, self.config, self.fps
         hist = self._history
         com = config.com
         com_vel = (com - self.com_history[-2]) * fps if len(self.com_history) > 1 else np.zeros(3)
@@ -272,31 +292,15 @@ class BalanceTracker:
         v_prev = pin.difference(model, hist[-2], hist[-1]) * fps if len(hist) > 1 else np.zeros(model.nv)
         use_zmp = opts.solver == "qp" and opts.zmp_margin > 0
         q_now = config.q.copy()
-        best = None                      # (score, q, result, margin) of the step taken
-        if use_zmp:
-            # probe: the step without the ZMP and friction rows, when it is the equality-constrained
-            # optimum inside the bounds; if its realised wrench already meets them, they are inactive
-            # and the linearisation (RNEA derivatives) is not needed
-            probe = self.solver.equality_step(a, b, v_sec, lower, upper, self.weights)
-            if probe is not None:
-                q = pin.integrate(model, q_now, probe.velocity * dt)
-                if opts.sole_projection:
-                    config.update(q)
-                    q = _project_soles(model, config, self.soles, robot)
-                actual, slide = self._realised(q_now, q, v_prev)
-                if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
-                    self.solver.accept(probe.velocity)
-                    best = ((0.0, 0.0), q, probe, actual)
-        if best is None:
-            best = self._sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp)
-            if use_zmp and (best[2].relaxed or best[0][0] > 1e-3):
-                # the imitation asks for more than the feet can give: coast instead (joints keep their
-                # current rates, the smallest change of momentum), unless that is no better
-                coast = v_sec.copy()
-                coast[robot.idx_v] = v_prev[robot.idx_v]
-                alt = self._sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp)
-                if (alt[2].relaxed, alt[0]) < (best[2].relaxed, best[0]):
-                    best = alt
+        # first with the twist bound (vertical moment within what the soles hold by themselves), then,
+        # where that cannot be met, with the lever between the feet (half their distance)
+        variants = [(self._twist_rows, False), (self._friction_rows, True)] if use_zmp and self._twist_rows is not None \
+            else [(self._friction_rows, True)]
+        for rows, may_coast in variants:
+            self._active_rows = rows
+            best = self._frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast)
+            if not use_zmp or (not best[2].relaxed and best[0][0] <= 1e-3 and best[0][1] <= 1e-3):
+                break
         _, q, result, actual = best
         if use_zmp and actual < opts.zmp_margin - 1e-3:
             self._margin_shortfalls += 1
@@ -310,6 +314,35 @@ class BalanceTracker:
         return q
 
 
+    def _frame(self, a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast):
+        """This frame's step with the active friction rows: the probe, else the sequential QP, else
+        (``may_coast``) coasting; returns (score, q, SolverResult, ZMP margin)."""
+        opts, model, robot, config, dt = self.opts, self.model, self.robot, self.config, self.dt
+        if use_zmp:
+            # probe: the step without the ZMP and friction rows, when it is the equality-constrained
+            # optimum inside the bounds; if its realised wrench already meets them, they are inactive
+            # and the linearisation (RNEA derivatives) is not needed
+            probe = self.solver.equality_step(a, b, v_sec, lower, upper, self.weights)
+            if probe is not None:
+                q = pin.integrate(model, q_now, probe.velocity * dt)
+                if opts.sole_projection:
+                    config.update(q)
+                    q = _project_soles(model, config, self.soles, robot)
+                actual, slide = self._realised(q_now, q, v_prev)
+                if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
+                    self.solver.accept(probe.velocity)
+                    return (0.0, 0.0), q, probe, actual
+        best = self._sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp)
+        if may_coast and use_zmp and (best[2].relaxed or best[0][0] > 1e-3):
+            # the imitation asks for more than the feet can give: coast instead (joints keep their
+            # current rates, the smallest change of momentum), unless that is no better
+            coast = v_sec.copy()
+            coast[robot.idx_v] = v_prev[robot.idx_v]
+            alt = self._sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp)
+            if (alt[2].relaxed, alt[0]) < (best[2].relaxed, best[0]):
+                best = alt
+        return best
+
     def _sequential_qp(self, a, b, v_sec, lower, upper, q_now, v_prev, use_zmp):
         """The QP step with the ZMP and friction rows linearised and re-linearised about what was
         realised (up to ``zmp_iterations`` times); returns the best iterate as
@@ -317,7 +350,7 @@ class BalanceTracker:
         opts, model, robot, config, fps, dt = self.opts, self.model, self.robot, self.config, self.fps, self.dt
         guess, offset = None, np.zeros(model.nv)
         margin = opts.zmp_margin
-        fr = self._friction_rows
+        fr = self._active_rows
         best = None
         for _ in range(opts.zmp_iterations if use_zmp else 1):
             if use_zmp:
@@ -358,7 +391,7 @@ class BalanceTracker:
         (projection included): the wrench of this frame from the finite differences the reported
         ZMP uses. Inside a convex polygon the distance to the boundary is the smallest half-plane
         distance; a load-sharing shortfall counts like a margin shortfall."""
-        opts, fps, fr = self.opts, self.fps, self._friction_rows
+        opts, fps, fr = self.opts, self.fps, self._active_rows
         v_eff = pin.difference(self.model, q_now, q) * fps
         wrench = contact_wrench(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
         zmp_k = zmp_from_wrench(wrench)
@@ -485,6 +518,8 @@ def _native_core(tracker: BalanceTracker, engine: str):
     p.share_offsets = np.asarray(tracker._share_offsets, dtype=float)
     p.friction_rows = (np.zeros((0, 6)) if tracker._friction_rows is None
                        else np.asarray(tracker._friction_rows, dtype=float))
+    p.twist_rows = (np.zeros((0, 6)) if tracker._twist_rows is None
+                    else np.asarray(tracker._twist_rows, dtype=float))
     p.zmp_margin = float(opts.zmp_margin)
     p.zmp_iterations = int(opts.zmp_iterations)
     p.use_qp = opts.solver == "qp"

@@ -65,6 +65,7 @@ class RobotProfile:
     landmarks: dict[str, str]
     source: str = ""
     extra: dict = field(default_factory=dict)   # the profile's ``physics`` section (physics check options)
+    balance: dict = field(default_factory=dict)  # the profile's ``balance`` section (ik.balance option defaults)
 
 
 def _resolve_urdf(spec: str, profile_dir: Path) -> Path:
@@ -121,7 +122,34 @@ def load_profile(path: str | Path, urdf: str | Path | None = None) -> RobotProfi
         groups={k: list(v or []) for k, v in (raw.get("groups") or {}).items()},
         chains=chains, landmarks=dict(raw.get("landmarks") or {}), source=str(path),
         extra=dict(raw.get("physics") or {}),
+        balance=_balance_section(raw.get("balance"), path),
     )
+
+
+#: balance options a profile may set (``balance:`` section), with their types
+BALANCE_KEYS = {"twist_radius": float}
+
+
+def _balance_section(raw, path: Path) -> dict:
+    """The profile's ``balance`` section, checked: known keys, positive numbers (metres)."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ProfileError(f"{path}: 'balance' must be a mapping")
+    unknown = sorted(set(raw) - set(BALANCE_KEYS))
+    if unknown:
+        raise ProfileError(f"{path}: balance: unknown keys {unknown} (known: {sorted(BALANCE_KEYS)})")
+    out = {}
+    for key, kind in BALANCE_KEYS.items():
+        if key in raw:
+            try:
+                value = kind(raw[key])
+            except (TypeError, ValueError):
+                raise ProfileError(f"{path}: balance: {key} must be a number, got {raw[key]!r}") from None
+            if not value > 0:
+                raise ProfileError(f"{path}: balance: {key} must be > 0, got {value}")
+            out[key] = value
+    return out
 
 
 class Robot:

@@ -154,7 +154,8 @@ class Recording:
         t: (T,) s from the trajectory's first frame. q, q_ref: (T, J) rad. applied, demanded: (T, J)
         N m (limited and unlimited servo torque). base: (T, 3) base position, m. sole_position: (T, S, 3)
         m. sole_force: (T, S) vertical force on each sole, N. wrench: (T, 6) total foot-floor wrench
-        at the world origin, N and N m. joint_names: (J,).
+        at the world origin, N and N m. joint_names: (J,). sole_force_world: (T, S, 3) floor-on-sole
+        force (world), N; sole_yaw_moment: (T, S) its vertical moment about the sole site, N m.
     """
 
     t: np.ndarray
@@ -167,6 +168,8 @@ class Recording:
     sole_force: np.ndarray
     wrench: np.ndarray
     joint_names: list[str]
+    sole_force_world: np.ndarray | None = None
+    sole_yaw_moment: np.ndarray | None = None
 
 
 def simulate(trajectory: Trajectory, robot: str | Robot | None = None, mjcf: str | Path | None = None,
@@ -244,6 +247,8 @@ def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, 
     rec_sole_pos = np.empty((n_total, len(sides), 3))
     rec_sole_rot = np.empty((n_total, len(sides), 3, 3))
     rec_sole_fz = np.zeros((n_total, len(sides)))
+    rec_sole_f = np.zeros((n_total, len(sides), 3))     # floor-on-sole force, world, N
+    rec_sole_mz = np.zeros((n_total, len(sides)))       # its vertical moment about the sole site, N m
     rec_wrench = np.zeros((n_total, 6))
     rec_other = np.zeros(n_total, dtype=bool)
     rec_ref_height = np.empty(n_total)
@@ -299,6 +304,9 @@ def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, 
                 wrench[:3] += f_world
                 wrench[3:] += np.cross(contact.pos, f_world)
                 rec_sole_fz[step, side] += f_world[2]
+                rec_sole_f[step, side] += f_world
+                arm = contact.pos - rec_sole_pos[step, side]
+                rec_sole_mz[step, side] += arm[0] * f_world[1] - arm[1] * f_world[0]
 
             if recorder is not None and t >= next_frame_time - 1e-9:
                 recorder.capture(data)
@@ -367,7 +375,8 @@ def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, 
                      "is exceeded): the feed-forward is the best the contacts allow")
     recording = Recording(t=rec_t[sl], q=rec_q[sl], q_ref=rec_qref[sl], applied=rec_applied[sl],
                           demanded=rec_demand[sl], base=rec_base[sl], sole_position=rec_sole_pos[sl],
-                          sole_force=rec_sole_fz[sl], wrench=rec_wrench[sl], joint_names=list(pm.joint_names))
+                          sole_force=rec_sole_fz[sl], wrench=rec_wrench[sl], joint_names=list(pm.joint_names),
+                          sole_force_world=rec_sole_f[sl], sole_yaw_moment=rec_sole_mz[sl])
     report = SimulationReport(
         robot=robot_model.name, model=pm.source, frames=len(configurations), duration_s=reference.duration,
         passed=not fell and slip_mm <= options.slip_limit_mm, fell=fell,

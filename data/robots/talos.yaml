@@ -79,3 +79,8 @@ landmarks:
 # The simulation takes its joint torque limits from the full model (--effort-from overrides).
 physics:
   effort_from: example-robot-data:talos_data/robots/talos_full_v2.urdf
+
+# Balance options for this robot (ik.balance.BalanceOptions). twist_radius: the lever (m) with which the
+# soles are first assumed to resist a twist (vertical moment) by their own friction; see BalanceOptions.
+balance:
+  twist_radius: 0.01

@@ -72,6 +72,7 @@ struct BalanceParams {
   MatrixXd share_normals;         // (L, 2) load-sharing half-planes (L may be 0)
   VectorXd share_offsets;         // (L,)
   MatrixXd friction_rows;         // (6, 6) or (0, 6)
+  MatrixXd twist_rows;            // (6, 6) tried first, or (0, 6)
   double zmp_margin = 0.025;      // m
   int zmp_iterations = 8;
   bool use_qp = true;             // false: the pseudo-inverse solver
@@ -137,6 +138,9 @@ class BalanceCore {
     sole_targets_[1] = se3_of(p_.sole_target_1);
     zmp_ref_ = p_.centre;
     integral_.setZero();
+    if (p_.twist_rows.cols() != 6) p_.twist_rows.resize(0, 6);
+    if (p_.friction_rows.cols() != 6) p_.friction_rows.resize(0, 6);
+    active_rows_ = &p_.friction_rows;
     jac_sole_.assign(2, MatrixXd::Zero(6, nv));
     update(q_start);
     history_.push_back(q_);
@@ -197,36 +201,12 @@ class BalanceCore {
     const bool use_zmp = p_.use_qp && p_.zmp_margin > 0;
     const VectorXd q_now = q_;
     Step best;
-    bool have_best = false;
-    if (use_zmp) {
-      // probe: the equality-constrained optimum inside the bounds, without the ZMP/friction rows; if
-      // its realised wrench meets them they are inactive and no linearisation is needed
-      VectorXd v_probe;
-      if (equality_step(a, b, v_sec, lower, upper, v_probe)) {
-        VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
-        if (p_.sole_projection) {
-          update(q);
-          q = project_soles();
-        }
-        double actual, slide;
-        realised(q_now, q, v_prev, actual, slide);
-        if (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3) {
-          warm_ = v_probe;
-          has_warm_ = true;
-          have_best = true;
-          best = {0.0, 0.0, q, {v_probe, false}, actual};
-        }
-      }
-    }
-    if (!have_best) {
-      best = sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp);
-      if (use_zmp && (best.result.relaxed || best.short_by > 1e-3)) {
-        // the imitation asks for more than the feet can give: coast (joints keep their rates)
-        VectorXd coast = v_sec;
-        for (int j = 0; j < nj; ++j) coast(p_.idx_v(j)) = v_prev(p_.idx_v(j));
-        Step alt = sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp);
-        if (alt.better_than(best)) best = alt;
-      }
+    // first with the twist bound, then (where it cannot be met) with the lever between the feet
+    const bool two = use_zmp && p_.twist_rows.rows() > 0;
+    for (int variant = two ? 0 : 1; variant < 2; ++variant) {
+      active_rows_ = variant == 0 ? &p_.twist_rows : &p_.friction_rows;
+      best = frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, variant == 1);
+      if (!use_zmp || (!best.result.relaxed && best.short_by <= 1e-3 && best.slide_by <= 1e-3)) break;
     }
     const VectorXd q = best.q;
     const Solution result = best.result;
@@ -366,6 +346,37 @@ class BalanceCore {
     w0 = to_world * (tau_g - slope * v_g);
   }
 
+  // this frame's step with the active rows: probe, sequential QP, coasting (BalanceTracker._frame)
+  Step frame(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
+             const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, bool may_coast) {
+    const double dt = dt_;
+    if (use_zmp) {
+      VectorXd v_probe;
+      if (equality_step(a, b, v_sec, lower, upper, v_probe)) {
+        VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
+        if (p_.sole_projection) {
+          update(q);
+          q = project_soles();
+        }
+        double actual, slide;
+        realised(q_now, q, v_prev, actual, slide);
+        if (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3) {
+          warm_ = v_probe;
+          has_warm_ = true;
+          return {0.0, 0.0, q, {v_probe, false}, actual};
+        }
+      }
+    }
+    Step best = sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp);
+    if (may_coast && use_zmp && (best.result.relaxed || best.short_by > 1e-3)) {
+      VectorXd coast = v_sec;
+      for (int j = 0; j < p_.idx_v.size(); ++j) coast(p_.idx_v(j)) = v_prev(p_.idx_v(j));
+      Step alt = sequential_qp(a, b, coast, lower, upper, q_now, v_prev, use_zmp);
+      if (alt.better_than(best)) best = alt;
+    }
+    return best;
+  }
+
   // the best iterate of the sequential QP (BalanceTracker._sequential_qp)
   Step sequential_qp(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
                      const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp) {
@@ -374,7 +385,8 @@ class BalanceCore {
     std::optional<VectorXd> guess;
     VectorXd offset = VectorXd::Zero(nv);
     double margin = p_.zmp_margin;
-    const bool has_friction = p_.friction_rows.rows() > 0;
+    const MatrixXd& fr = *active_rows_;
+    const bool has_friction = fr.rows() > 0;
     const double max_offset = p_.offsets.maxCoeff();
     bool have_best = false;
     Step best;
@@ -392,8 +404,8 @@ class BalanceCore {
         VectorXd h_all = h;
         const int n_zmp = static_cast<int>(g.rows());
         if (has_friction) {
-          MatrixXd g2 = p_.friction_rows * w_lin;
-          VectorXd h2 = -p_.friction_rows * w0 - g2 * offset;
+          MatrixXd g2 = fr * w_lin;
+          VectorXd h2 = -fr * w0 - g2 * offset;
           g_all.conservativeResize(g.rows() + g2.rows(), nv);
           g_all.bottomRows(g2.rows()) = g2;
           h_all.conservativeResize(h.size() + h2.size());
@@ -438,7 +450,8 @@ class BalanceCore {
     actual = (p_.offsets - p_.normals * zmp_k).minCoeff();
     if (p_.share_offsets.size() > 0)
       actual = std::min(actual, p_.zmp_margin + (p_.share_offsets - p_.share_normals * zmp_k).minCoeff());
-    slide = p_.friction_rows.rows() > 0 ? (p_.friction_rows * wrench).maxCoeff() / std::max(wrench(2), 1e-6) : 0.0;
+    const MatrixXd& fr = *active_rows_;
+    slide = fr.rows() > 0 ? (fr * wrench).maxCoeff() / std::max(wrench(2), 1e-6) : 0.0;
   }
 
   // the equality-constrained optimum if it lies inside the bounds (QPSolver.equality_step)
@@ -596,6 +609,7 @@ class BalanceCore {
   Eigen::Vector2d zmp_ref_, integral_;
   VectorXd warm_;
   bool has_warm_ = false;
+  const MatrixXd* active_rows_ = nullptr;
   int relaxed_frames_ = 0;
   int margin_shortfalls_ = 0;
 };
@@ -713,6 +727,7 @@ BOOST_PYTHON_MODULE(_balance_native) {
       .def_readwrite("share_normals", &BalanceParams::share_normals)
       .def_readwrite("share_offsets", &BalanceParams::share_offsets)
       .def_readwrite("friction_rows", &BalanceParams::friction_rows)
+      .def_readwrite("twist_rows", &BalanceParams::twist_rows)
       .def_readwrite("zmp_margin", &BalanceParams::zmp_margin)
       .def_readwrite("zmp_iterations", &BalanceParams::zmp_iterations)
       .def_readwrite("use_qp", &BalanceParams::use_qp)
