@@ -20,7 +20,7 @@ import pytest
 from ik.robot import load_robot
 from physics import synthetic
 from physics.model import PhysicsOptions, efforts_from_urdf
-from physics.simulate import SimulationOptions, build_model, simulate
+from physics.simulate import SimulationOptions, build_model, simulate, simulate_recorded
 from retarget.errors import ProfileError
 from retarget.trajectory import Trajectory
 from tests.conftest import DATA, converted, require
@@ -65,6 +65,18 @@ def test_standing_still_stays_up_without_slipping(robot_name):
     assert report.torque_demand_max < 0.5 and report.torque_saturated_fraction == 0.0
     assert report.simulated_s == pytest.approx(0.5 + 3.0 + 1.0, abs=0.01)
     assert json.loads(report.to_json())["fell"] is False
+
+
+def test_recording_splits_the_ground_force_between_the_soles(talos, talos_model):
+    _, rec = simulate_recorded(synthetic.standing(talos, seconds=1.0), physics_model=talos_model)
+    per_sole = rec.sole_force_world                       # (T, 2, 3)
+    assert per_sole.shape == (len(rec.t), 2, 3) and rec.sole_yaw_moment.shape == (len(rec.t), 2)
+    assert np.allclose(per_sole[:, :, 2], rec.sole_force)
+    assert np.allclose(per_sole.sum(axis=1), rec.wrench[:, :3])
+    standing = rec.t > 0.2
+    weight = rec.wrench[standing, 2].mean()
+    assert np.all(np.abs(per_sole[standing, :, :2]) < 0.02 * weight)   # standing: no tangential load
+    assert np.all(np.abs(rec.sole_yaw_moment[standing]) < 1.0)          # nor any twist (N m)
 
 
 def test_centre_of_mass_beyond_the_toes_falls(talos, talos_model):
