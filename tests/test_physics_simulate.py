@@ -3,7 +3,7 @@
 * standing still (TALOS, G1) stays up without slipping;
 * tipping the body forward until the centre of mass is 0.3 m ahead (beyond the toes) falls;
 * the real upper-body and bow clips, stabilised for TALOS (``retarget.convert`` default), stay up
-  with less than 2 mm of foot slip; the kinematic (``stabilise=False``) bow falls, so the check
+  with less than 2 mm of foot slip; the stepping clips (kick, walks) stay up with less than 5 mm; the kinematic (``stabilise=False``) bow falls, so the check
   shows what the stabiliser does.
 
 Torque limits: the TALOS URDF the project uses (example-robot-data ``talos_reduced.urdf``) gives the
@@ -30,6 +30,8 @@ CLIP = {
     "wave": "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh",
     "bow": "mocap/bandai/dataset-1_bow_normal_001.bvh",
     "kinect_wave": "trackers/kinect_v2/Ges01_wavehand.csv",
+    "kick": "mocap/bandai/dataset-1_kick_normal_001.bvh",
+    "walk": "mocap/bandai/dataset-2_walk_normal_001.bvh",
 }
 FULL_TALOS = "example-robot-data:talos_data/robots/talos_full_v2.urdf"
 
@@ -106,6 +108,15 @@ def test_stabilised_clips_stay_up(name, talos_model):
     assert report.cop_margin_min_mm > 20.0
 
 
+@pytest.mark.parametrize("name", ["kick", "walk"])
+def test_stepping_clips_stay_up_with_the_feet_held(name, talos_model):
+    """The person kicks or walks; the robot keeps both feet where they are and must not slide them
+    (before the twist bound: 13.2 mm on the kick, 7.1 mm on the walk)."""
+    report = simulate(_clip(name), physics_model=talos_model)
+    assert report.passed and not report.fell
+    assert report.slip_mm < 5.0
+
+
 def test_the_stabiliser_makes_the_difference_on_the_bow(talos_model):
     stabilised = simulate(_clip("bow"), physics_model=talos_model)
     kinematic = simulate(_clip("bow", stabilise=False), physics_model=talos_model)
@@ -121,9 +132,8 @@ def test_wave_clips_stay_up_with_the_full_talos_torque_limits(talos_full_effort_
     assert wave.wall_s < 45.0  # a 7 s clip judged well under a minute
     kinect = simulate(_clip("kinect_wave"), physics_model=talos_full_effort_model)
     assert not kinect.fell
-    # the stabilised reference moves the ZMP within 25 mm of the polygon's outer edge: the right
-    # foot is unloaded to about 2% of the weight and shifts by a few mm (see the report)
-    assert kinect.slip_mm < 5.0
+    # the twist bound (TALOS profile) keeps the soles from twisting: 2.7 mm of slip without it, 1.1 with
+    assert kinect.passed and kinect.slip_mm < 2.0
     kinematic = simulate(_clip("kinect_wave", stabilise=False), physics_model=talos_full_effort_model)
     assert kinematic.fell
 
