@@ -202,10 +202,12 @@ def cmd_convert(args: argparse.Namespace) -> int:
     batch = _batch_inputs(args.input)
     if batch is not None:
         return _convert_batch(args, batch)
-    motion = load_motion(args.input, **_overrides(args))
     robot_name = Path(args.profile).stem if args.profile else args.robot
     out = Path(args.output) if args.output else Path(f"{Path(args.input).stem}_{robot_name}.{args.format or 'npz'}")
     options = _convert_options(args)
+    if _streams(args, out, options):
+        return _convert_streamed(args, out, options)
+    motion = load_motion(args.input, **_overrides(args))
     if args.quiet:
         traj = convert(motion, args.robot, urdf=args.urdf, profile=args.profile, **options)
     else:
@@ -225,6 +227,36 @@ def cmd_convert(args: argparse.Namespace) -> int:
         print(json.dumps({"output": str(out), **summary}, indent=2, default=str))
     else:
         print(format_summary(summary, traj, out))
+    return 0
+
+
+def _streams(args: argparse.Namespace, out: Path, options: dict[str, Any]) -> bool:
+    """Whether ``convert`` streams the file through the pipeline (bounded memory: a BVH file to an
+    NPZ with offline smoothing and no resampling; the result is the same as the in-memory one)."""
+    from retarget.pipeline import streamable
+
+    npz = (args.format or ("csv" if out.suffix.lower() == ".csv" else "npz")) == "npz"
+    return npz and Path(args.input).is_file() and streamable(args.input, options)
+
+
+def _convert_streamed(args: argparse.Namespace, out: Path, options: dict[str, Any]) -> int:
+    """``convert`` of one file, streamed (:func:`retarget.pipeline.convert_file`)."""
+    from types import SimpleNamespace
+
+    from retarget.pipeline import convert_file
+    from retarget.report import format_summary
+
+    summary = convert_file(args.input, out, args.robot, urdf=args.urdf, profile=args.profile,
+                           overrides=_overrides(args), **options)
+    if args.json:
+        print(json.dumps({"output": str(out), **summary}, indent=2, default=str))
+    else:
+        import numpy as np
+
+        with np.load(out, allow_pickle=False) as z:
+            header = SimpleNamespace(robot=str(z["robot"]), joint_names=[str(n) for n in z["joint_names"]],
+                                     metadata=json.loads(str(z["metadata"])))
+        print(format_summary(summary, header, out))
     return 0
 
 

@@ -28,3 +28,136 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """:func:`atomic_write_bytes` for UTF-8 text (line ends written as given)."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+# --- spooled per-frame data (bounded memory for long clips) --------------------------------------
+
+class SpooledArray:
+    """Rows of one dtype and row shape, appended chunk by chunk to an anonymous temporary file and
+    read back in chunks, so a per-frame quantity of a long clip does not stay in memory.
+
+    Attributes:
+        row_shape: the shape of one row (``()`` for a per-frame scalar).
+        dtype: the rows' dtype.
+        n: rows written so far.
+    """
+
+    def __init__(self, row_shape: tuple[int, ...] = (), dtype=float, folder: str | Path | None = None):
+        import tempfile
+
+        import numpy as np
+
+        self.row_shape = tuple(int(s) for s in row_shape)
+        self.dtype = np.dtype(dtype)
+        self.row_bytes = self.dtype.itemsize * int(np.prod(self.row_shape, dtype=int))
+        self.n = 0
+        self._file = tempfile.TemporaryFile(dir=None if folder is None else str(folder))
+
+    def append(self, rows) -> None:
+        """Append rows (M, *row_shape) (or M scalars)."""
+        import numpy as np
+
+        a = np.ascontiguousarray(rows, dtype=self.dtype).reshape((-1, *self.row_shape))
+        self._file.seek(0, os.SEEK_END)
+        self._file.write(a.data if a.size else b"")
+        self.n += a.shape[0]
+
+    def read(self, start: int = 0, stop: int | None = None):
+        """Rows [start, stop) as a new writable array (M, *row_shape)."""
+        import numpy as np
+
+        stop = self.n if stop is None else min(stop, self.n)
+        count = max(stop - start, 0)
+        buf = bytearray(count * self.row_bytes)
+        self._file.seek(start * self.row_bytes)
+        if count and self._file.readinto(buf) != len(buf):
+            raise OSError("spool file shorter than written")
+        return np.frombuffer(buf, dtype=self.dtype).reshape((count, *self.row_shape))
+
+    def chunks(self, size: int = 1 << 20):
+        """Rows in consecutive pieces of at most ``size``."""
+        for a in range(0, self.n, max(int(size), 1)):
+            yield self.read(a, a + size)
+
+    def copy_to(self, fh, block_rows: int = 1 << 16) -> None:
+        """Write the raw rows (C order) to the binary file object ``fh``, piece by piece."""
+        for piece in self.chunks(block_rows):
+            fh.write(piece.data if piece.size else b"")
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _values_in(columns, lo: float, hi: float, size: int):
+    """Count, min and max of the values v with lo <= v < hi over the spooled columns."""
+    import numpy as np
+
+    count, vmin, vmax = 0, np.inf, -np.inf
+    for col in columns:
+        for piece in col.chunks(size):
+            sel = piece[(piece >= lo) & (piece < hi)]
+            if sel.size:
+                count += sel.size
+                vmin, vmax = min(vmin, float(sel.min())), max(vmax, float(sel.max()))
+    return count, vmin, vmax
+
+
+def order_statistic(columns, rank: int, limit: int = 1 << 20, size: int = 1 << 20) -> float:
+    """The value of 0-based ``rank`` in ascending order among all values of the spooled 1-D
+    ``columns`` (:class:`SpooledArray`), exactly, holding at most about ``limit`` values at once:
+    the candidate value range is narrowed by histograms until it holds few enough values, which
+    are then sorted. The values must not be NaN."""
+    import numpy as np
+
+    lo, hi, below = -np.inf, np.inf, 0
+    while True:
+        count, vmin, vmax = _values_in(columns, lo, hi, size)
+        if count <= limit or vmin == vmax:
+            if vmin == vmax:
+                return vmin
+            parts = [p[(p >= lo) & (p < hi)] for col in columns for p in col.chunks(size)]
+            cand = np.concatenate(parts)
+            return float(np.partition(cand, rank - below)[rank - below])
+        edges = np.linspace(vmin, vmax, 1025)
+        edges[-1] = np.nextafter(vmax, np.inf)
+        edges = np.unique(edges)
+        hist = np.zeros(len(edges) - 1, dtype=np.int64)
+        for col in columns:
+            for p in col.chunks(size):
+                p = p[(p >= lo) & (p < hi)]
+                hist += np.bincount(np.searchsorted(edges, p, side="right") - 1, minlength=len(hist))[:len(hist)]
+        cum = np.cumsum(hist)
+        b = int(np.searchsorted(cum, rank - below, side="right"))
+        below += int(cum[b - 1]) if b > 0 else 0
+        lo, hi = float(edges[b]), float(edges[b + 1])
+
+
+def spooled_percentile(columns, percent: float) -> float:
+    """``np.percentile(np.concatenate(values), percent)`` (linear method) of spooled 1-D columns,
+    exactly (same order statistics, same interpolation arithmetic), in bounded memory."""
+    import numpy as np
+
+    n = sum(c.n for c in columns)
+    if n == 0:
+        return float("nan")
+    virtual = np.asanyarray((n - 1) * np.true_divide(percent, 100))
+    previous = np.floor(virtual)
+    if virtual >= n - 1:
+        return order_statistic(columns, n - 1)
+    gamma = np.asanyarray(virtual - previous, dtype=virtual.dtype)
+    a = np.float64(order_statistic(columns, int(previous)))
+    b = np.float64(order_statistic(columns, int(previous) + 1)) if gamma != 0 else a
+    diff = b - a
+    return float(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+
+
+def spooled_median(columns) -> float:
+    """``np.median(np.concatenate(values))`` of spooled 1-D columns, exactly, in bounded memory."""
+    import numpy as np
+
+    n = sum(c.n for c in columns)
+    if n == 0:
+        return float("nan")
+    if n % 2:
+        return order_statistic(columns, n // 2)
+    return float(np.mean(np.array([order_statistic(columns, n // 2 - 1), order_statistic(columns, n // 2)])))

@@ -579,3 +579,544 @@ def summarise(robot: Robot, traj: Trajectory, limited_frames: np.ndarray, fid: d
         "qp_relaxed_frames": relaxed,
         "fidelity": fid,
     }
+
+
+# --- file to file in bounded memory ----------------------------------------------------------------
+
+def streamable(path, options: dict[str, Any]) -> bool:
+    """Whether :func:`convert_file` streams this input with these options (a BVH file, offline
+    smoothing, no resampling); otherwise it loads the clip and calls :func:`convert`."""
+    from retarget.readers import detect_format
+
+    return (detect_format(path) == "bvh" and options.get("smoothing", "offline") == "offline"
+            and options.get("output_fps") is None)
+
+
+def convert_file(path, output, robot: str | Robot = "talos", urdf: str | None = None, profile: str | None = None,
+                 overrides: dict[str, Any] | None = None, chunk_frames: int = CHUNK_FRAMES,
+                 progress: Callable[[str, int, int], None] | None = None, **options: Any) -> dict[str, Any]:
+    """Convert a capture file into a trajectory NPZ with memory that does not grow with the clip.
+
+    A BVH file (offline smoothing, no ``output_fps``) is read in chunks
+    (:func:`retarget.readers.bvh_stream.open_bvh`), mapped, smoothed, limited, balanced and
+    evaluated chunk by chunk as :func:`convert` does, and written chunk by chunk
+    (:class:`retarget.trajectory.TrajectoryWriter`): the working memory is O(chunk_frames), the
+    per-frame figures behind the summary's medians and percentiles are spooled to temporary files.
+    The trajectory equals ``convert(load_motion(path))`` (tests/test_long_conversion.py); the
+    summary too, but for sums taken in another order (means to about 1e-15, relative). Other
+    inputs are loaded whole and converted with :func:`convert`.
+
+    Args:
+        path: the capture file; output: the NPZ to write.
+        overrides: reader options (``unit``, ``up``, ``mapping``, ``convention``, ``fps``).
+        robot, urdf, profile, chunk_frames, progress, **options: as :func:`convert`.
+
+    Returns:
+        The summary (also in the file's metadata).
+    """
+    from retarget.readers import load_motion
+    from retarget.readers.bvh_stream import open_bvh
+
+    overrides = dict(overrides or {})
+    try:
+        opts = ConvertOptions(**options)
+    except TypeError as exc:
+        raise OptionError(str(exc)) from None
+    opts.validate()
+    chunk_frames = max(int(chunk_frames), 2)
+    if not streamable(path, options):
+        traj = convert(load_motion(path, **overrides), robot, progress=progress, urdf=urdf, profile=profile,
+                       chunk_frames=chunk_frames, **options)
+        traj.save(output, format="npz")
+        return traj.metadata["summary"]
+    with open_bvh(path, chunk=chunk_frames, **overrides) as stream:
+        return _convert_stream(stream, output, robot, urdf, profile, opts, chunk_frames, progress)
+
+
+def _clip_statistics(stream, ref: int, calibration) -> tuple[Any, float, int]:
+    """The whole-clip figures the mapping needs before its first frame, in one pass over the
+    stream: the foot motion (:func:`retarget.stepping.foot_motion`), the human leg length
+    (:func:`_human_leg_length`) and the frames to drop (:func:`_leading_tpose`)."""
+    from retarget.files import SpooledArray, spooled_median
+    from retarget.stepping import HORIZONTAL_THRESHOLD, VERTICAL_THRESHOLD, FootMotion
+
+    feet = {side: [s for s in (f"{side}_foot", f"{side}_toes") if s in stream.segments] for side in ("left", "right")}
+    first: dict[str, np.ndarray] = {}
+    h = {s: 0.0 for f in feet.values() for s in f}
+    zmax = {s: -np.inf for s in h}
+    zmin = {s: np.inf for s in h}
+    legs = {side: SpooledArray() for side in ("left", "right")
+            if all(f"{side}_{x}" in stream.segments for x in ("thigh", "shank", "foot"))}
+    steps = SpooledArray()
+    test_drop = False
+    jump = 0.0
+    previous = None
+    for a, part in stream.chunks():
+        if a == 0:
+            test_drop = (calibration == "auto" and ref == 0 and stream.n_frames >= 3
+                         and find_tpose_frame(part, max_frames=1) == 0)
+            if test_drop:
+                jump = np.max(np.linalg.norm(part.positions[1] - part.positions[0], axis=-1))
+        for seg in h:
+            p = part.positions[:, part.index(seg)]
+            first.setdefault(seg, p[0])
+            h[seg] = max(h[seg], float(np.max(np.linalg.norm(p[:, :2] - first[seg][:2], axis=1))))
+            zmax[seg], zmin[seg] = max(zmax[seg], float(np.max(p[:, 2]))), min(zmin[seg], float(np.min(p[:, 2])))
+        for side, col in legs.items():
+            p = [part.position(f"{side}_{x}") for x in ("thigh", "shank", "foot")]
+            col.append(np.linalg.norm(p[1] - p[0], axis=1) + np.linalg.norm(p[2] - p[1], axis=1))
+        if test_drop:
+            pos = part.positions if previous is None else np.concatenate([previous[None], part.positions])
+            lo = 1 if a == 0 else 0                  # steps from frame 1 -> 2 on
+            if pos.shape[0] - lo >= 2:
+                steps.append(np.max(np.linalg.norm(pos[lo + 1:] - pos[lo:-1], axis=-1), axis=-1))
+        previous = part.positions[-1]
+    horizontal, vertical = {}, {}
+    for side, segs in feet.items():
+        if segs:
+            horizontal[side] = max(h[s] for s in segs)
+            vertical[side] = max(zmax[s] - zmin[s] for s in segs)
+    stepping = any(d > HORIZONTAL_THRESHOLD for d in horizontal.values()) or any(
+        d > VERTICAL_THRESHOLD for d in vertical.values())
+    leg = float(np.mean([spooled_median([c]) for c in legs.values()])) if legs else 0.85
+    drop = 0
+    if test_drop:
+        typical = spooled_median([steps])
+        drop = 1 if jump > 10 * max(typical, 1e-4) else 0
+    for col in [*legs.values(), steps]:
+        col.close()
+    return FootMotion(horizontal, vertical, stepping), leg, drop
+
+
+class _ClipBuffer:
+    """Mapped targets of the clip (after the dropped frames), kept for a window of frames:
+    angles, valid (M, J), base rotation (M, 3, 3), base position (M, 3), human landmarks."""
+
+    def __init__(self):
+        self.start = 0
+        self.parts: dict[str, np.ndarray] = {}
+
+    @property
+    def stop(self) -> int:
+        return self.start + (self.parts["angles"].shape[0] if self.parts else 0)
+
+    def add(self, **arrays: np.ndarray) -> None:
+        self.parts = arrays if not self.parts else {k: np.concatenate([v, arrays[k]]) for k, v in self.parts.items()}
+
+    def get(self, key: str, a: int, b: int) -> np.ndarray:
+        return self.parts[key][a - self.start:b - self.start]
+
+    def at(self, key: str, idx: np.ndarray) -> np.ndarray:
+        return self.parts[key][idx - self.start]
+
+    def drop_before(self, k: int) -> None:
+        k = min(max(k, self.start), self.stop)
+        self.parts = {key: v[k - self.start:] for key, v in self.parts.items()}
+        self.start = k
+
+
+def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, chunk: int, progress) -> dict[str, Any]:
+    """:func:`convert` over a :class:`retarget.readers.bvh_stream.BvhStream`, writing ``output``."""
+    from retarget.files import SpooledArray, spooled_percentile
+    from retarget.smoothing import _block_start, _lookahead, _smooth_window
+    from retarget.trajectory import TrajectoryWriter
+
+    started = time.perf_counter()
+    rob = robot if isinstance(robot, Robot) else load_robot(robot, urdf=urdf, profile=profile)
+    clock = {"load_robot": time.perf_counter() - started, "read": 0.0, "map": 0.0, "smooth": 0.0, "limit": 0.0,
+             "balance" if opts.stabilise else "kinematic": 0.0, "evaluate": 0.0, "write": 0.0}
+    fps, n = stream.fps, stream.n_frames
+    head = stream.frames(0, max(chunk, 2))
+    if isinstance(opts.calibration, int) or opts.calibration not in ("auto", "first", "tpose"):
+        ref = resolve_reference(_whole_view(head, n), opts.calibration)
+        if ref >= head.n_frames:
+            raise OptionError(f"calibration frame {ref} beyond the first {head.n_frames} frames: "
+                              "convert it with retarget.pipeline.convert")
+    else:
+        ref = _reference_frame(head, opts.calibration)
+    mark = time.perf_counter()
+    feet, human_leg, drop = _clip_statistics(stream, ref, opts.calibration)
+    clock["read"] += time.perf_counter() - mark
+    # --- the mapping set-up of map_motion (frame ref lies in the first chunk)
+    offsets = anatomical_offsets(head, ref)
+    standing = rob.joint_positions(rob.q_standing)
+    held: dict[str, str] = {}
+    warnings = [STEPPING_MESSAGE] if feet.stepping else []
+    leg_joints = set(rob.profile.groups.get("legs", []))
+    active = []
+    for chain in chain_models(rob):
+        spec = chain.spec
+        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in offsets]
+        if missing:
+            held[spec.name] = f"segments {missing} missing from the clip"
+            continue
+        if feet.stepping and set(spec.joints) & leg_joints:
+            held[spec.name] = "stepping: lower body held at the standing posture"
+            continue
+        active.append(chain)
+    joints_of = {spec.name: spec.joints for spec in rob.profile.chains}
+    for name, reason in held.items():
+        if not reason.startswith("stepping"):
+            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
+    pelvis_base = "pelvis" in offsets and not feet.stepping
+    r_base = _standing_base_rotation(rob)
+    pelvis_ref = anatomical_rotations(head, ref, ref, ref + 1, offsets, ["pelvis"])["pelvis"][0] if pelvis_base else None
+    needed = sorted({s for c in active for s in (c.spec.parent_segment, c.spec.child_segment)}
+                    | ({"pelvis"} if pelvis_base else set()))
+    scale = rob.leg_length() / human_leg
+    pelvis_at_ref = head.position("pelvis")[ref].copy()
+    human_idx = {lm: head.index(seg) for lm, seg in fidelity.HUMAN_LANDMARK_SEGMENT.items() if head.has(seg)}
+    at_ref: dict[str, np.ndarray] = {}
+    previous: dict[str, np.ndarray | None] = {c.name: None for c in active}
+
+    def mapped(a: int, part: HumanMotion):
+        """Frames [a, a + M) of the motion mapped (map_motion's arithmetic, chunk by chunk)."""
+        m = part.n_frames
+        angles = np.tile(standing, (m, 1))
+        valid = np.ones((m, rob.n_joints), dtype=bool)
+        anat = anatomical_rotations(part, ref, 0, m, offsets, needed)
+        for chain in active:
+            spec = chain.spec
+            ok = part.valid[:, part.index(spec.parent_segment)] & part.valid[:, part.index(spec.child_segment)]
+            valid[:, chain.joints] = ok[:, None]
+            rel = np.swapaxes(anat[spec.parent_segment], -1, -2) @ anat[spec.child_segment]
+            q = decompose(rel, chain, previous[chain.name])
+            angles[:, chain.joints] = q
+            previous[chain.name] = q[-1]
+        base_rot = ((anat["pelvis"] @ pelvis_ref.T) @ r_base) if pelvis_base else np.tile(r_base, (m, 1, 1))
+        for chain in active:
+            if chain.spec.relative:
+                if a == 0:
+                    at_ref[chain.name] = angles[ref, chain.joints].copy()
+                angles[:, chain.joints] = standing[chain.joints] + (angles[:, chain.joints] - at_ref[chain.name])
+        base_pos = rob.q_standing[:3] + scale * (part.position("pelvis") - pelvis_at_ref)
+        human = np.stack([part.positions[:, i] for i in human_idx.values()], axis=1) if human_idx else np.zeros((m, 0, 3))
+        return dict(angles=angles, valid=valid, base_rotation=base_rot, base_position=base_pos, human=human)
+
+    # --- the clip timeline: frames [drop, n) of the motion, mapped into a sliding buffer
+    n_clip = n - drop
+    n_lead = int(round(opts.lead_in * fps))
+    n_out = int(round(opts.lead_out * fps))
+    n_total = n_lead + n_clip + n_out
+    buffer = _ClipBuffer()
+    source = stream.chunks()
+
+    filling = [0.0]                              # seconds spent in fill (read + map), for the smoothing's clock
+
+    def fill(stop: int) -> None:
+        """Map motion chunks until the buffer holds clip frames up to ``stop`` (or the clip's end)."""
+        began = time.perf_counter()
+        while buffer.stop < min(stop, n_clip):
+            mark = time.perf_counter()
+            a, part = next(source)
+            clock["read"] += time.perf_counter() - mark
+            mark = time.perf_counter()
+            arrays = mapped(a, part)
+            if a < drop:
+                arrays = {k: v[drop - a:] for k, v in arrays.items()}
+            buffer.add(**arrays)
+            clock["map"] += time.perf_counter() - mark
+        filling[0] += time.perf_counter() - began
+
+    fill(1)
+    if not buffer.get("valid", 0, 1).all():
+        raise OptionError("streamed conversion needs every mapped joint measured at the first frame: "
+                          "convert the clip with retarget.pipeline.convert")
+    limits = JointLimits.from_model(rob.lower, rob.upper, rob.velocity_limit, opts.velocity_factor, opts.limit_margin)
+    limiter = Limiter(np.clip(standing, limits.lower, limits.upper), fps, limits, opts.limit_zone)
+    r0 = _standing_base_rotation(rob)
+    s_lead = _smoothstep(n_lead)
+    lead_rot = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([r0, buffer.get("base_rotation", 0, 1)[0]])))(s_lead).as_matrix()
+    lead_pos = np.tile(rob.q_standing[:3], (n_lead, 1))
+
+    def base_piece(arr_lead, key, a: int, b: int) -> np.ndarray:
+        k = np.arange(a, b)
+        out = buffer.at(key, np.clip(k - n_lead, 0, n_clip - 1))
+        if a < n_lead:
+            out[:n_lead - a] = arr_lead[a:min(b, n_lead)]
+        return out
+
+    def joint_path():
+        """_joint_path (offline smoothing) over the buffer: (first output frame, piece)."""
+        mark = time.perf_counter()
+        filling[0] = 0.0
+        first = buffer.get("angles", 0, 1)[0]
+        f1, q1, x_prev, p_prev = _block_start(first, 1.0 / fps, opts.kalman_model, opts.measurement_std, None)
+        r = opts.measurement_std**2
+        lookahead = _lookahead(f1, q1, p_prev[0], r) if chunk < n_clip else 0
+        start, last = 0, None
+        while start < n_clip:
+            stop = min(n_clip, start + chunk)
+            end = stop
+            if stop < n_clip:
+                end = min(n_clip, stop + lookahead)
+                while True:
+                    fill(end)
+                    unmeasured = int(np.sum(~buffer.get("valid", stop, end).all(axis=1)))
+                    want = min(n_clip, stop + lookahead + unmeasured)
+                    if want <= end:
+                        break
+                    end = want
+            fill(end)
+            states, x_prev, p_prev = _smooth_window(buffer.get("angles", start, end), buffer.get("valid", start, end),
+                                                    stop - start, f1, q1, r, x_prev, p_prev, predict=start > 0)
+            positions = states[..., 0]
+            clock["smooth"] += time.perf_counter() - mark - filling[0]
+            filling[0] = 0.0
+            if start == 0 and n_lead:
+                s = _smoothstep(n_lead)[:, None]
+                yield 0, standing + s * (positions[0] - standing)
+            last = positions[-1]
+            yield n_lead + start, positions
+            mark = time.perf_counter()
+            start = stop
+        clock["smooth"] += time.perf_counter() - mark - filling[0]
+        if n_out:
+            yield n_lead + n_clip, np.tile(last, (n_out, 1))
+
+    writer = TrajectoryWriter(output, fps, rob.name, list(rob.joint_names))
+    try:
+        ev = _StreamEvaluation(rob, fps, n_total, n_lead, n_clip, chunk, writer, human_idx)
+        tracker = None
+        balance = BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
+        prev_limited = None
+        stage = "balance" if opts.stabilise else "kinematic"
+        for a, path in joint_path():
+            mark = time.perf_counter()
+            b = a + path.shape[0]
+            positions = np.empty_like(path)
+            velocities = np.zeros_like(path)
+            i0 = 0
+            if a == 0:
+                limiter.limited_frames += np.abs(limiter.position - path[0]) > 1e-12
+                positions[0] = limiter.position
+                i0 = 1
+            positions[i0:], velocities[i0:] = limiter.run(path[i0:])
+            rot = base_piece(lead_rot, "base_rotation", a, b)
+            clock["limit"] += time.perf_counter() - mark
+            mark = time.perf_counter()
+            qs = np.empty((b - a, rob.model.nq))
+            if opts.stabilise:
+                for i in range(path.shape[0]):
+                    k = a + i
+                    if k == 0:
+                        q = rob.q_standing.copy()
+                        q[rob.idx_q] = positions[0]
+                        tracker = BalanceTracker(rob, fps, q, balance, rot[0])
+                        qs[i] = tracker.q
+                    else:
+                        qs[i] = tracker.step(prev_limited, velocities[i], rot[i])
+                        if progress is not None:
+                            progress("balance", k + 1, n_total)
+                    prev_limited = positions[i]
+            else:
+                qs[:] = _kinematic_configurations(rob, positions, base_piece(lead_pos, "base_position", a, b), rot)
+            clock[stage] += time.perf_counter() - mark
+            if a == 0:
+                polygon = tracker.polygon if opts.stabilise else sole_polygon(rob, qs[0])
+                ev.start(qs[0], polygon)
+            mark = time.perf_counter()
+            ev.add(qs, buffer)
+            clock["evaluate"] += time.perf_counter() - mark
+            # clip frames that neither the smoothing, the held end nor the evaluation still needs
+            buffer.drop_before(min(ev.next_frame - n_lead, b - n_lead - 1, n_clip - 1))
+        mark = time.perf_counter()
+        ev.finish(buffer)
+        clock["evaluate"] += time.perf_counter() - mark
+        relaxed, shortfalls = (tracker.relaxed_frames, tracker.margin_shortfalls) if opts.stabilise else (0, 0)
+        fid = ev.fidelity_report()
+        elapsed = time.perf_counter() - started
+        summary = ev.summary(limiter.limited_frames.copy(), fid, elapsed, relaxed)
+        summary["stage_seconds"] = clock
+        summary["zmp_margin_shortfall_frames"] = shortfalls
+        summary["warnings"] = warnings
+        summary["held_chains"] = held
+        summary["stepping"] = feet.stepping
+        summary["dropped_leading_frames"] = drop
+        metadata = {
+            "source": stream.source, "tool": "humanoid-retarget", "tool_version": __version__,
+            "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
+            "calibration_frame": ref, "summary": summary,
+        }
+        mark = time.perf_counter()
+        writer.finish(ev.polygon, metadata)
+        clock["write"] = time.perf_counter() - mark
+        summary["compute_time_s"] = time.perf_counter() - started
+    except BaseException:
+        writer.close()
+        raise
+    return summary
+
+
+def _whole_view(head: HumanMotion, n: int):
+    """``head`` answering ``n_frames`` = n (the whole clip's), for resolve_reference's range check."""
+    class _View:
+        source, segments = head.source, head.segments
+        n_frames = n
+
+        def has(self, s):
+            return head.has(s)
+
+        def position(self, s):
+            return head.position(s)
+    return _View()
+
+
+class _StreamEvaluation:
+    """_evaluate and summarise, chunk by chunk over the configurations as they come."""
+
+    def __init__(self, robot: Robot, fps: float, n: int, n_lead: int, n_clip: int, chunk: int, writer, human_idx):
+        from retarget.files import SpooledArray
+
+        self.robot, self.fps, self.n, self.n_lead, self.n_clip, self.writer = robot, fps, n, n_lead, n_clip, writer
+        self.human_idx = human_idx
+        bounds = list(range(0, n, chunk)) + [n]
+        if len(bounds) > 2 and bounds[-1] - bounds[-2] < 2:
+            del bounds[-2]
+        self.bounds = list(zip(bounds[:-1], bounds[1:], strict=True))
+        self.pending = np.zeros((0, robot.model.nq))      # configurations from frame self.q_start on
+        self.q_start = 0
+        model = robot.model
+        self.landmark_ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
+        self.soles = list(robot.sole_frame_ids.values())
+        self.sole_frames = [(model.frames[f].parentJoint, model.frames[f].placement) for f in self.soles]
+        self.drift_mm = self.drift_deg = 0.0
+        self.errors: dict[str, SpooledArray] = {}
+        self.error_sums: dict[str, float] = {}
+        self.margin_min, self.margin_sum, self.inside = np.inf, 0.0, True
+        self.dist_sum, self.dist_max = 0.0, -np.inf
+        self.pos_viol = self.vel_viol = 0
+
+    def start(self, q0: np.ndarray, polygon: np.ndarray) -> None:
+        model, data = self.robot.model, self.robot.model.createData()
+        self.polygon = polygon
+        self.centre = polygon_centre(polygon)
+        pin.framesForwardKinematics(model, data, q0)
+        self.sole_start = [(data.oMf[f].rotation.copy(), data.oMf[f].translation.copy()) for f in self.soles]
+        start = {s: data.oMf[f].copy() for s, f in self.robot.sole_frame_ids.items()}
+        self.start_height = max(abs(m.translation[2]) for m in start.values())
+        self.start_tilt = max(np.degrees(np.linalg.norm(pin.log3(m.rotation))) for m in start.values())
+
+    def add(self, qs: np.ndarray, buffer) -> None:
+        """Configurations of the next frames; evaluates every chunk whose frames (and one after) are in."""
+        # as the in-memory result stores them: base, orientation and actuated joints (_Poses.get)
+        q = np.tile(self.robot.q_standing, (qs.shape[0], 1))
+        q[:, :7] = qs[:, :7]
+        q[:, self.robot.idx_q] = qs[:, self.robot.idx_q]
+        self.pending = np.concatenate([self.pending, q])
+        self.flush(buffer, final=False)
+
+    @property
+    def next_frame(self) -> int:
+        """The first frame not evaluated yet."""
+        return self.bounds[0][0] if self.bounds else self.n
+
+    def finish(self, buffer) -> None:
+        self.flush(buffer, final=True)
+
+    def flush(self, buffer, final: bool) -> None:
+        have = self.q_start + self.pending.shape[0]
+        while self.bounds and (final or have >= min(self.bounds[0][1] + 1, self.n)):
+            a, b = self.bounds.pop(0)
+            lo, hi = max(a - 1, 0), min(b + 1, self.n)
+            self._chunk(a, b, self.pending[lo - self.q_start:hi - self.q_start], lo, buffer)
+            keep = max(b - 1, 0)
+            self.pending = self.pending[keep - self.q_start:]
+            self.q_start = keep
+
+    def _chunk(self, a: int, b: int, configurations: np.ndarray, lo: int, buffer) -> None:
+        robot, model = self.robot, self.robot.model
+        data = model.createData()
+        v, _, zmp, com = trajectory_dynamics(model, configurations, self.fps)
+        inner = configurations[a - lo:b - lo]
+        zmp, com = zmp[a - lo:b - lo], com[a - lo:b - lo]
+        joint_velocities = v[a - lo:b - lo][:, robot.idx_v]
+        w = self.writer
+        w.append("base_position", inner[:, :3])
+        w.append("base_orientation", inner[:, 3:7])
+        w.append("joint_positions", inner[:, robot.idx_q])
+        w.append("joint_velocities", joint_velocities)
+        w.append("com", com)
+        w.append("zmp", zmp)
+        n_lead, n_clip = self.n_lead, self.n_clip
+        c_lo, c_hi = max(a, n_lead), min(b, n_lead + n_clip)
+        soles, sole_frames, landmark_ids = self.soles, self.sole_frames, self.landmark_ids
+        sole_rot = np.empty((len(soles), b - a, 3, 3))
+        sole_pos = np.empty((len(soles), b - a, 3))
+        placed = fidelity.joint_placements(model, inner, list(landmark_ids.values()) + [j for j, _ in sole_frames])
+        if placed is not None:
+            rots, trans = placed
+            points = {lm: trans[jid][c_lo - a:c_hi - a] for lm, jid in landmark_ids.items()}
+            for i, (jid, frame) in enumerate(sole_frames):
+                sole_rot[i] = rots[jid] @ frame.rotation
+                sole_pos[i] = trans[jid] + rots[jid] @ frame.translation
+        else:
+            points = {lm: np.empty((max(c_hi - c_lo, 0), 3)) for lm in landmark_ids}
+            for k in range(a, b):
+                pin.forwardKinematics(model, data, inner[k - a])
+                if c_lo <= k < c_hi:
+                    for lm, jid in landmark_ids.items():
+                        points[lm][k - c_lo] = data.oMi[jid].translation
+                for i, f in enumerate(soles):
+                    m = pin.updateFramePlacement(model, data, f)
+                    sole_rot[i, k - a] = m.rotation
+                    sole_pos[i, k - a] = m.translation
+        for i, (r_start, t_start) in enumerate(self.sole_start):
+            self.drift_mm = max(self.drift_mm, 1e3 * float(np.max(np.linalg.norm(t_start - sole_pos[i], axis=-1))))
+            angle = np.linalg.norm(log3(r_start.T @ sole_rot[i]), axis=-1)
+            self.drift_deg = max(self.drift_deg, float(np.degrees(np.max(angle))))
+        if c_hi > c_lo:
+            human_all = buffer.get("human", c_lo - n_lead, c_hi - n_lead)
+            human = {lm: human_all[:, i] for i, lm in enumerate(self.human_idx)}
+            for name, err in fidelity.errors(human, points).items():
+                if name not in self.errors:
+                    from retarget.files import SpooledArray
+                    self.errors[name] = SpooledArray()
+                    self.error_sums[name] = 0.0
+                self.errors[name].append(err)
+                self.error_sums[name] += float(np.sum(err))
+        # summarise's per-frame figures
+        margin = signed_distance(zmp, self.polygon)
+        self.margin_min, self.margin_sum = min(self.margin_min, float(margin.min())), self.margin_sum + float(margin.sum())
+        self.inside = self.inside and bool(np.all(margin > 0))
+        dist_centre = np.linalg.norm(zmp - self.centre, axis=1)
+        self.dist_sum, self.dist_max = self.dist_sum + float(dist_centre.sum()), max(self.dist_max, float(dist_centre.max()))
+        q_j = inner[:, robot.idx_q]
+        self.pos_viol += int(np.sum((q_j < robot.lower - 1e-9) | (q_j > robot.upper + 1e-9)))
+        self.vel_viol += int(np.sum(np.abs(joint_velocities) > robot.velocity_limit + 1e-9))
+
+    def fidelity_report(self) -> dict[str, dict[str, float]]:
+        """fidelity.report of the spooled errors."""
+        from retarget.files import spooled_percentile
+
+        def stats(names):
+            cols = [self.errors[k] for k in names]
+            size = sum(c.n for c in cols)
+            if size == 0:
+                return {"mean": float("nan"), "p95": float("nan"), "frames": 0}
+            return {"mean": sum(self.error_sums[k] for k in names) / size, "p95": spooled_percentile(cols, 95),
+                    "frames": int(size)}
+
+        out = {name: stats([name]) for name in sorted(self.errors)}
+        out["arm"] = stats([k for k in fidelity.ARM_DESCRIPTORS if k in self.errors])
+        out["overall"] = stats(list(self.errors))
+        for col in self.errors.values():
+            col.close()
+        return out
+
+    def summary(self, limited_frames: np.ndarray, fid: dict, elapsed: float, relaxed: int) -> dict[str, Any]:
+        robot, n = self.robot, self.n
+        return {
+            "frames": n, "duration_s": n / self.fps, "lead_in_frames": self.n_lead,
+            "compute_time_s": elapsed, "realtime_factor": (n / self.fps) / max(elapsed, 1e-9),
+            "sole_start_height_mm": 1e3 * self.start_height, "sole_start_tilt_deg": self.start_tilt,
+            "sole_drift_mm": self.drift_mm, "sole_drift_deg": self.drift_deg,
+            "zmp_margin_min_mm": 1e3 * self.margin_min, "zmp_margin_mean_mm": 1e3 * self.margin_sum / n,
+            "zmp_inside_all_frames": self.inside,
+            "zmp_centre_distance_mean_mm": 1e3 * self.dist_sum / n,
+            "zmp_centre_distance_max_mm": 1e3 * self.dist_max,
+            "position_limit_violations": self.pos_viol, "velocity_limit_violations": self.vel_viol,
+            "limiter_frames": {name: int(c) for name, c in zip(robot.joint_names, limited_frames, strict=True) if c},
+            "qp_relaxed_frames": relaxed,
+            "fidelity": fid,
+        }

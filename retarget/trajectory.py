@@ -129,6 +129,88 @@ def _write_npz(path: Path, arrays: dict[str, Any]) -> None:
         raise
 
 
+#: The per-frame arrays of a trajectory NPZ, with their row shapes (J: the joints).
+FRAME_ARRAYS = ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp")
+
+
+class TrajectoryWriter:
+    """A trajectory NPZ written chunk by chunk, in bounded memory, for long clips.
+
+    Each per-frame array (:data:`FRAME_ARRAYS`) is appended to its own temporary spool file as its
+    rows come (:meth:`append`); :meth:`finish` then writes the NPZ that :meth:`Trajectory.save`
+    writes (same keys, order, dtypes and compression), copying each spool into its ``.npy`` entry
+    piece by piece, and renames it into place. So the result is never in memory whole; a failed
+    or abandoned write leaves no output (:meth:`close`).
+
+    Args:
+        path: the NPZ to write.
+        fps: frames per second; robot: its name; joint_names: the J actuated joints.
+    """
+
+    def __init__(self, path: str | Path, fps: float, robot: str, joint_names: list[str]):
+        from retarget.files import SpooledArray
+
+        self.path = Path(path)
+        self.fps, self.robot, self.joint_names = float(fps), str(robot), list(joint_names)
+        j = len(self.joint_names)
+        widths = {"base_position": 3, "base_orientation": 4, "joint_positions": j, "joint_velocities": j,
+                  "com": 3, "zmp": 2}
+        self.spools = {name: SpooledArray((widths[name],), folder=self.path.parent if self.path.parent.exists() else None)
+                       for name in FRAME_ARRAYS}
+
+    def append(self, name: str, rows: np.ndarray) -> None:
+        """Append frames (M, width) of the per-frame array ``name``."""
+        self.spools[name].append(rows)
+
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Frames [start, stop) of a per-frame array written so far."""
+        return self.spools[name].read(start, stop)
+
+    @property
+    def n_frames(self) -> int:
+        return self.spools["joint_positions"].n
+
+    def finish(self, support_polygon: np.ndarray, metadata: dict[str, Any]) -> Path:
+        """Write the NPZ (every per-frame array must have the same number of frames)."""
+        counts = {name: s.n for name, s in self.spools.items()}
+        if len(set(counts.values())) != 1:
+            raise ValueError(f"per-frame arrays of different lengths: {counts}")
+        n = self.n_frames
+        arrays: dict[str, Any] = {"fps": np.float64(self.fps), "robot": np.str_(self.robot),
+                                  "joint_names": np.array(self.joint_names)}
+        arrays.update({name: self.spools[name] for name in FRAME_ARRAYS[:4]})
+        arrays.update({"com": self.spools["com"], "zmp": self.spools["zmp"],
+                       "support_polygon": np.asarray(support_polygon),
+                       "metadata": np.str_(json.dumps(metadata, default=_json_default)),
+                       "format_version": np.int64(FORMAT_VERSION)})
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.parent / f".{self.path.name}.{uuid.uuid4().hex[:12]}.tmp"
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+                for name, value in arrays.items():
+                    with archive.open(f"{name}.npy", "w", force_zip64=True) as entry:
+                        if isinstance(value, np.ndarray) or np.isscalar(value) or isinstance(value, np.generic):
+                            np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
+                        else:
+                            header = {"descr": np.lib.format.dtype_to_descr(value.dtype), "fortran_order": False,
+                                      "shape": (n, *value.row_shape)}
+                            np.lib.format.write_array_header_1_0(entry, header)
+                            value.copy_to(entry)
+            os.replace(tmp, self.path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        finally:
+            self.close()
+        return self.path
+
+    def close(self) -> None:
+        """Delete the spools (nothing is written)."""
+        for s in self.spools.values():
+            s.close()
+
+
 def _json_default(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()

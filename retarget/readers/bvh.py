@@ -179,6 +179,18 @@ def parse_bvh(text: str, path: str | Path | None = None) -> BvhClip:
     """
     src = None if path is None else str(path)
     lines = text.splitlines()
+    joints, motion_line = parse_hierarchy(lines, src)
+    channels = [j.channels for j in joints]
+    frames, frame_time, motion = _parse_motion(lines, motion_line, sum(len(c) for c in channels), src)
+    return BvhClip(joints, frame_time, motion)
+
+
+def parse_hierarchy(lines: Sequence[str], src: str | None = None) -> tuple[tuple[BvhJoint, ...], int]:
+    """The HIERARCHY section of a BVH file's lines: the joints and the (1-based) line of ``MOTION``.
+
+    Only the lines up to the one with the ``MOTION`` token are looked at (a reader that streams
+    the file may pass just those). Raises :class:`InputError` as :func:`parse_bvh` does.
+    """
     toks = _Tokens(lines, src)
     first, line = toks.next()
     if first != "HIERARCHY":
@@ -266,8 +278,7 @@ def parse_bvh(text: str, path: str | Path | None = None) -> BvhClip:
         BvhJoint(n, p, o, c, e)  # type: ignore[arg-type]
         for n, p, o, c, e in zip(names, parents, offsets, channels, ends, strict=True)
     )
-    frames, frame_time, motion = _parse_motion(lines, motion_line, sum(len(c) for c in channels), src)
-    return BvhClip(joints, frame_time, motion)
+    return joints, motion_line
 
 
 _FRAMES = re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$", re.IGNORECASE)
@@ -280,6 +291,28 @@ def _parse_motion(lines: Sequence[str], motion_line: int, n_channels: int, src: 
     if len(body) < 2:
         raise InputError(src, f"line {len(lines)}", "file ends before 'Frames:' and 'Frame Time:' (truncated?)")
     (fl, ftext), (tl, ttext) = body[0], body[1]
+    n_frames, frame_time = motion_header(fl, ftext, tl, ttext, motion_line, n_channels, src)
+    data = body[2:]
+    if len(data) < n_frames:
+        last = data[-1][0] if data else tl
+        raise InputError(src, f"line {last}", f"truncated: 'Frames: {n_frames}' but only {len(data)} frame lines")
+    if len(data) > n_frames:
+        raise InputError(src, f"line {data[n_frames][0]}",
+                         f"'Frames: {n_frames}' but the file has {len(data)} frame lines")
+    values = _fast_values(data, n_frames, n_channels)
+    if values is None:
+        values = _checked_values(data, n_frames, n_channels, src)
+    finite = np.isfinite(values).all(axis=1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise InputError(src, f"line {data[k][0]}", f"frame {k} has a non-finite value")
+    return n_frames, frame_time, values
+
+
+def motion_header(fl: int, ftext: str, tl: int, ttext: str, motion_line: int, n_channels: int,
+                  src: str | None) -> tuple[int, float]:
+    """(frame count, frame time s) from the ``Frames:`` line ``ftext`` (line ``fl``) and the
+    ``Frame Time:`` line ``ttext`` (line ``tl``); InputError as :func:`parse_bvh` raises it."""
     m = _FRAMES.match(ftext)
     if m is None or not m.group(1).isdigit():
         raise InputError(src, f"line {fl}", f"expected 'Frames: <count>', found {ftext.strip()[:40]!r}")
@@ -299,21 +332,7 @@ def _parse_motion(lines: Sequence[str], motion_line: int, n_channels: int, src: 
         raise InputError(src, f"line {fl}", "the clip has zero frames")
     if n_channels == 0:
         raise InputError(src, f"line {motion_line}", "the hierarchy has no channels")
-    data = body[2:]
-    if len(data) < n_frames:
-        last = data[-1][0] if data else tl
-        raise InputError(src, f"line {last}", f"truncated: 'Frames: {n_frames}' but only {len(data)} frame lines")
-    if len(data) > n_frames:
-        raise InputError(src, f"line {data[n_frames][0]}",
-                         f"'Frames: {n_frames}' but the file has {len(data)} frame lines")
-    values = _fast_values(data, n_frames, n_channels)
-    if values is None:
-        values = _checked_values(data, n_frames, n_channels, src)
-    finite = np.isfinite(values).all(axis=1)
-    if not finite.all():
-        k = int(np.flatnonzero(~finite)[0])
-        raise InputError(src, f"line {data[k][0]}", f"frame {k} has a non-finite value")
-    return n_frames, frame_time, values
+    return n_frames, frame_time
 
 
 def _fast_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int) -> np.ndarray | None:
@@ -326,15 +345,17 @@ def _fast_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int
     return values if values.shape == (n_frames, n_channels) else None
 
 
-def _checked_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int, src: str | None) -> np.ndarray:
-    """(N, C) frame values parsed token by token, raising InputError at the first faulty line."""
+def _checked_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: int, src: str | None,
+                    first_frame: int = 0) -> np.ndarray:
+    """(N, C) frame values parsed token by token, raising InputError at the first faulty line
+    (``first_frame``: the frame number of ``data[0]``, for the message)."""
     rows = [line.split() for _, line in data]
     counts = np.fromiter((len(r) for r in rows), dtype=int, count=len(rows))
     wrong = np.flatnonzero(counts != n_channels)
     if wrong.size:
         k = int(wrong[0])
         raise InputError(src, f"line {data[k][0]}",
-                         f"frame {k} has {counts[k]} values, the hierarchy has {n_channels} channels")
+                         f"frame {first_frame + k} has {counts[k]} values, the hierarchy has {n_channels} channels")
     flat = [tok for row in rows for tok in row]
     try:
         values = np.array(flat, dtype=float)
@@ -344,7 +365,8 @@ def _checked_values(data: Sequence[tuple[int, str]], n_frames: int, n_channels: 
                 try:
                     float(tok)
                 except ValueError:
-                    raise InputError(src, f"line {data[k][0]}", f"frame {k}: {tok[:30]!r} is not a number") from None
+                    raise InputError(src, f"line {data[k][0]}",
+                                     f"frame {first_frame + k}: {tok[:30]!r} is not a number") from None
         raise InputError(src, None, "malformed number in the MOTION section") from None
     return values.reshape(n_frames, n_channels)
 
