@@ -92,10 +92,12 @@ def loop_motion(motion: HumanMotion, times: int) -> HumanMotion:
 def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.0) -> dict[str, float]:
     """Receive-to-send latency of the UDP stream on loopback, replaying ``clip`` at ``rate`` x real time."""
     import socket
+    import subprocess
+    import sys
     import threading
 
     from stream.session import StreamingRetargeter
-    from stream.udp import replay, serve
+    from stream.udp import serve
 
     def free_port() -> int:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
@@ -112,7 +114,10 @@ def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.
         session, f"udp://127.0.0.1:{rx}", f"udp://127.0.0.1:{tx}", idle_timeout=2.0, ready=ready.set)))
     server.start()
     ready.wait(10)
-    replay(str(clip), f"udp://127.0.0.1:{rx}", rate=rate)
+    # the tracker replays from its own process, as a real one would: a replay thread here would share
+    # the interpreter lock with the server and add its own work to the measured latency
+    code = (f"from stream.udp import replay; replay({str(clip)!r}, 'udp://127.0.0.1:{rx}', rate={float(rate)!r})")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=str(Path(__file__).resolve().parents[1]))
     server.join(60)
     sink.close()
     return out["report"].summary()
