@@ -154,16 +154,18 @@ def acceleration_cost(accelerations: np.ndarray) -> np.ndarray:
 
 
 def limit_cost(positions: np.ndarray, velocities: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-               velocity_limit: np.ndarray) -> np.ndarray:
+               velocity_limit: np.ndarray, per_joint: bool = False) -> np.ndarray:
     """C_limit (...): how far joint trajectories (..., N + 1, J) leave their limits (J,).
 
     The sum over joints of the largest position excess (rad) plus the largest velocity excess
-    relative to the velocity limit (dimensionless); zero inside the limits.
+    relative to the velocity limit (dimensionless); zero inside the limits. ``per_joint``: the
+    per-joint values (..., J) instead of their sum.
     """
     positions = np.asarray(positions, dtype=float)
     over = np.maximum(positions - upper, 0.0) + np.maximum(lower - positions, 0.0)
     fast = np.maximum(np.abs(velocities) - velocity_limit, 0.0) / velocity_limit
-    return over.max(axis=-2).sum(axis=-1) + fast.max(axis=-2).sum(axis=-1)
+    each = over.max(axis=-2) + fast.max(axis=-2)
+    return each if per_joint else each.sum(axis=-1)
 
 
 def total(terms: dict[str, np.ndarray], weights: CostWeights) -> np.ndarray:

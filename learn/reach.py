@@ -10,9 +10,13 @@ start (the raise clip's arm returns to rest) rescales its whole movement and dri
 velocity limits, and the learner stalls (measured: 49 mm left after 50 updates for a 10 cm goal,
 against 9 mm with the constant scale).
 
-**Learning** (:func:`learn_reach`): by default it starts from the DMPs' own generalisation, the
-goals of the joints that carry the effector moved (bounded least squares on the rollout's final
-pose) so that the unchanged shape ends on the new goal (``warm_start``); PI^BB then trades
+**Learning** (:func:`learn_reach`): by default it starts from the DMPs' own generalisation
+(:meth:`ReachingTask.warm_start`): the goals of the joints that carry the effector move so that the
+unchanged shape ends on the new goal pose, the smallest change in the exploration metric (the torso
+moves four times less than the arm), and, where that would run a joint through its position or
+velocity limit (raise clip, hand 10 cm higher: 0.24 rad past a limit), the weights of the joints
+concerned change too (one regularised least-squares problem); then the base and legs are
+re-balanced for that motion and the goals re-solved for the moved base. PI^BB then trades
 reaching accuracy, balance and the other terms as the weights say. ``warm_start=False`` starts from
 the demonstration's parameters, as in the paper. The initial exploration of the goals is shaped by
 the effector's Jacobian (:meth:`ReachingTask.initial_covariance`).
@@ -20,8 +24,10 @@ the effector's Jacobian (:meth:`ReachingTask.initial_covariance`).
 **What the base and the legs do.** The feet stay fixed and the base is not re-solved per rollout.
 By default (``lower_body="balanced"``) the base and the joints that are not learnt follow, frame by
 frame, the two-task IK (:func:`ik.balance.track`, run once when the task is built, about 1 s) that
-balances the *DMP reproduction* of the demonstration's upper body: the lower body then compensates
-exactly the motion the learner starts from, so the initial rollout is as balanced as the
+balances the *DMP reproduction* of the demonstration's upper body, re-solved by the warm start for
+the goal-adapted motion: the lower body then compensates exactly the motion the learner starts from
+(without the re-solve, the wave clip with the hand 10 cm lower leans the torso forward and starts
+with the ZMP 21 mm outside the polygon), so the initial rollout is as balanced as the
 demonstration (raise clip: ZMP margin 68 mm, C_stab 0.03), and the multibody ZMP of each rollout
 shows what the learner's change of the upper body does to balance; keeping it inside is the job of
 the stability cost. Measured alternatives (raise clip, TALOS, 100 Hz): the demonstration's own lower
@@ -136,7 +142,12 @@ class ReachOptions:
             then the others (torso, head), as in the paper; the weights' standard
             deviations are scaled so that each moves its joint by about that angle times
             ``weight_exploration`` (:meth:`learn.dmp.Dmp.weight_sensitivity`).
-        weight_exploration: factor on the weights' exploration relative to the goals'.
+        weight_exploration: factor on the weights' exploration relative to the goals' (1: each
+            weight can move its joint as far as the goal's exploration does). The weights change the
+            shape without moving the final pose; with too little of their exploration (0.03 was
+            the earlier default) the learner improves balance by shifting the goals, i.e. the whole
+            motion, and pays in reaching accuracy (wave clip, 60 updates: 13-22 mm left against
+            0.2-5 mm with 1.0).
         limit_margin: position limits this far (rad) inside the URDF range for the limit cost.
         velocity_factor: velocity limits as a fraction of the URDF's for the limit cost.
         frames: (start, stop) frame window of the demonstration (Python slice bounds), or None.
@@ -151,6 +162,9 @@ class ReachOptions:
             position and orientation.
         forcing_scaling: replaces the formulation's forcing-term scaling (``"amplitude"``: fixed
             per joint at the fit, so a rollout is affine in the parameters); None keeps it.
+        warm_start_margin: (rad, fraction) how far inside the cost's position and velocity limits
+            the warm start puts the rollout (:meth:`ReachingTask.adapted_parameters`), so that the first
+            explorations do not start on a limit.
         min_goal_amplitude: with goal scaling, joints that move less than this (rad, |g - y0|) get a
             fixed forcing-term scale (:func:`learn.dmp.fit`), so that exploring their goal cannot
             multiply their forcing term.
@@ -165,7 +179,7 @@ class ReachOptions:
     fit_method: str = "batch"
     stability_eps: float = 0.01
     exploration_std: tuple[float, float] = (0.02, 0.005)
-    weight_exploration: float = 0.03
+    weight_exploration: float = 1.0
     limit_margin: float = 0.01
     velocity_factor: float = 0.95
     frames: tuple[int | None, int | None] | None = None
@@ -174,6 +188,7 @@ class ReachOptions:
     min_goal_amplitude: float = 0.1
     exploration: str = "task"
     task_exploration: tuple[float, float] = (0.02, 0.02)
+    warm_start_margin: tuple[float, float] = (0.002, 0.0)
 
 
 LOWER_BODY_MODES = ("balanced", "initial", "final", "demo")
@@ -264,14 +279,15 @@ class ReachingTask:
                             method=opts.fit_method, min_amplitude=opts.min_goal_amplitude)
 
         # the base and the joints that are not learnt
-        held = np.setdiff1d(np.arange(model.nq), self._iq)
+        self._cols = cols
+        self._q_demo = self._q.copy()
+        self._held = np.setdiff1d(np.arange(model.nq), self._iq)
         if opts.lower_body == "balanced":
-            self._q[:, held] = self._rebalanced(cols)[:, held]
-        elif opts.lower_body in ("initial", "final"):
-            self._q[:, held] = self._q[0 if opts.lower_body == "initial" else -1, held]
-        self._v, self._a = finite_difference_motion(model, self._q, self.fps)
-        rot = np.array([pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() for q in self._q])
-        self._base_rotation, self._base_position = rot, self._q[:, :3].copy()
+            self.balance_lower_body()
+        else:
+            if opts.lower_body in ("initial", "final"):
+                self._q[:, self._held] = self._q[0 if opts.lower_body == "initial" else -1, self._held]
+            self._set_motion()
 
         # limits of the learnt joints
         self._lower = robot.lower[cols] + opts.limit_margin
@@ -363,20 +379,56 @@ class ReachingTask:
         cov[np.ix_(goals, goals)] = goal_cov
         return cov
 
-    def _rebalanced(self, cols: np.ndarray) -> np.ndarray:
-        """Configurations (T, nq) of the two-task IK tracking the DMP reproduction of the learnt joints
-        (and the demonstration's other joints), feet fixed, from the demonstration's first frame."""
+    def balance_lower_body(self, theta: np.ndarray | None = None) -> None:
+        """Make the base and the joints that are not learnt balance the rollout of theta (P,).
+
+        Default theta: the demonstration's DMPs (what the task starts with, ``lower_body="balanced"``).
+        The two-task IK (:func:`ik.balance.track`) tracks the rollout's learnt joints and the
+        demonstration's other joints, feet fixed; its base and non-learnt joints replace the task's
+        (every later rollout uses them). The learnt joints' rollout itself is not changed.
+        """
+        self._q[:, self._held] = self._rebalanced(self._cols, theta)[:, self._held]
+        self._set_motion()
+
+    def _set_motion(self) -> None:
+        """Velocities, accelerations and base placements of the held configurations (after a change)."""
+        self._v, self._a = finite_difference_motion(self.model, self._q, self.fps)
+        rot = np.array([pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() for q in self._q])
+        self._base_rotation, self._base_position = rot, self._q[:, :3].copy()
+
+    def _rebalanced(self, cols: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
+        """Configurations (T, nq) of the two-task IK tracking the rollout of theta (default the DMP
+        reproduction) on the learnt joints and the demonstration's other joints, feet fixed, from the
+        demonstration's first frame."""
         from ik.balance import track
 
         robot = self.robot
-        roll = self.dmp.integrate(self.times)
-        targets = robot.joint_positions(self._q).copy()
+        roll = self.dmp.integrate(self.times, theta)
+        targets = robot.joint_positions(self._q_demo).copy()
         velocities = np.gradient(targets, self.times, axis=0)
         targets[:, cols], velocities[:, cols] = roll.positions, roll.velocities
-        rot = np.array([pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() for q in self._q])
-        start = self._q[0].copy()
+        rot = np.array([pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() for q in self._q_demo])
+        start = self._q_demo[0].copy()
         start[robot.idx_q] = targets[0]
         return track(robot, targets, velocities, self.fps, base_orientations=rot, q_start=start).configurations
+
+    def warm_start(self, rounds: int = 2) -> np.ndarray:
+        """(P,) the start of learning: the goal-adapted DMPs (:meth:`adapted_parameters`) with a lower
+        body that balances them.
+
+        With ``lower_body="balanced"``, each round re-solves the base and legs for the adapted motion
+        (:meth:`balance_lower_body`: a goal far from the demonstration's can need the torso to lean,
+        which the demonstration's legs do not compensate: wave clip, hand 10 cm lower, ZMP up to 21 mm
+        outside the polygon otherwise) and adapts the goals again to the moved base; the other
+        lower-body modes adapt once. The task's lower body is changed in place.
+        """
+        theta = self.adapted_parameters()
+        if self.options.lower_body != "balanced":
+            return theta
+        for _ in range(max(rounds, 0)):
+            self.balance_lower_body(theta)
+            theta = self.adapted_parameters()
+        return theta
 
     def effector_chain(self) -> list[str]:
         """Actuated joints between the root and the effector frame, root first."""
@@ -435,32 +487,150 @@ class ReachingTask:
         ratio = w.ori / w.pos if w.pos > 0 else 1.0
         return {"position_mm": 1e3 * float(np.linalg.norm(r[:3])), "orientation_rad": float(np.linalg.norm(r[3:]) / ratio)}
 
-    def adapted_parameters(self, theta: np.ndarray | None = None) -> np.ndarray:
-        """theta with the goals of the effector's joints moved so that its rollout ends on the goal pose.
+    def adapted_parameters(self, theta: np.ndarray | None = None, limits: bool = True) -> np.ndarray:
+        """theta adapted so that its rollout ends on the goal pose, inside the joint limits: the warm start.
 
-        The DMPs' own generalisation (a new goal, the same shape), solved by bounded least squares on
-        the rollout's final effector pose (:meth:`_pose_residual`); the weights and the other joints
-        are unchanged. This is the warm start of :func:`learn_reach`.
+        The DMPs' own generalisation, a new goal with (almost) the same shape, found by regularised
+        least squares on the parameters that can serve it: first the goals of the learnt joints that
+        carry the effector; then, with ``limits`` and where some joint still leaves its limits, those
+        goals together with the weights of the joints concerned. Residuals (dimensionless):
+
+        * the final effector pose error (:meth:`_pose_residual`, m and weighted rad) / 0.01 mm;
+        * with ``limits``, per joint, the root sum of squares over the samples of its excess over the
+          position limits tightened by a further ``warm_start_margin[0]`` (rad) and over the velocity
+          limits scaled by ``1 - warm_start_margin[1]`` (relative excess), / 1e-3: below the pose, as
+          an excess that the start forces (a joint starting on its limit) must not cost reaching accuracy;
+        * the change of each goal, and of each weight as the largest angle it moves its joint by
+          (:meth:`learn.dmp.Dmp.weight_sensitivity`), divided by the joint's ``exploration_std``: the
+          smallest change in that metric wins, so the torso and head (smaller ``exploration_std``)
+          move four times less than the arm instead of, say, bending the torso forward to lower the hand.
+
+        A rollout is affine in the parameters (constant forcing-term scale), so positions and
+        velocities are a fixed matrix times the change; the Jacobian of the pose is the frame
+        Jacobian at the final configuration (exact, no finite differences).
+
+        Args:
+            theta: (P,) the start (default the demonstration's parameters).
+            limits: also keep the rollout inside the limits (otherwise only the chain goals move).
+
+        Returns:
+            (P,) the adapted parameters.
+        """
+        opts = self.options
+        theta = self.initial_parameters() if theta is None else np.asarray(theta, dtype=float).copy()
+        lo_p, hi_p = self.parameter_bounds()
+        theta = np.clip(theta, lo_p, hi_p)
+        n_b = self.dmp.n_basis + 1
+        chain = np.array([self.joint_names.index(n) for n in self.effector_chain() if n in self.joint_names], dtype=int)
+        pos_margin, vel_margin = opts.warm_start_margin
+        # the start y0 is not a parameter: where it lies beyond the tightened limits, they give way to it
+        lower = np.minimum(self._lower + pos_margin, self.dmp.y0)
+        upper = np.maximum(self._upper - pos_margin, self.dmp.y0)
+        vmax = np.maximum(self._vmax * (1.0 - vel_margin), np.abs(self.dmp.yd0))
+        joint_std = self._joint_std()
+        sens = self.dmp.weight_sensitivity(self.times)                          # (J, N) rad per unit weight
+        goals = chain * n_b + n_b - 1
+        out = self._adapt(theta, goals, limits, lower, upper, vmax, joint_std, sens)
+        if limits:
+            roll = self.dmp.integrate(self.times, out)
+            excess = limit_cost(roll.positions, roll.velocities, lower, upper, vmax, per_joint=True)
+            bad = np.flatnonzero(excess > 1e-6)
+            if len(bad):
+                # the goals alone cannot keep these joints inside: let their weights help as well
+                live = sens >= 0.01 * sens.max(axis=1, keepdims=True)
+                weights = np.concatenate([j * n_b + np.flatnonzero(live[j]) for j in bad])
+                out = self._adapt(theta, np.concatenate([goals, weights]), limits, lower, upper, vmax, joint_std, sens)
+        return out
+
+    def _adapt(self, theta: np.ndarray, idx: np.ndarray, limits: bool, lower: np.ndarray, upper: np.ndarray,
+               vmax: np.ndarray, joint_std: np.ndarray, sens: np.ndarray) -> np.ndarray:
+        """The least-squares problem of :meth:`adapted_parameters` on the parameters ``idx`` (V,) of theta (P,).
+
+        ``lower``, ``upper``, ``vmax`` (J,): the limits to keep to (rad, rad/s); ``joint_std`` (J,) rad;
+        ``sens`` (J, N) rad per unit weight.
         """
         from scipy.optimize import least_squares
 
-        theta = self.initial_parameters() if theta is None else np.asarray(theta, dtype=float).copy()
-        idx = self._chain_goals()
-        lower, upper = self.parameter_bounds()
+        n_b = self.dmp.n_basis + 1
+        lo_p, hi_p = self.parameter_bounds()
+        base = self.dmp.integrate(self.times, theta)
+        chain = np.array([self.joint_names.index(n) for n in self.effector_chain() if n in self.joint_names], dtype=int)
+        n_var = len(idx)
+        joint_of = idx // n_b
+        is_goal = (idx % n_b) == n_b - 1
+        # metric of a unit change of each variable, rad of its joint / the joint's exploration std
+        unit = np.where(is_goal, 1.0, sens[joint_of, np.where(is_goal, 0, idx % n_b)]) / joint_std[joint_of]
+
+        # affine rollout: positions(x) = P0 + sum_i x_i dP_i on the joints that have variables
+        probes = np.broadcast_to(theta, (n_var, len(theta))).copy()
+        probes[np.arange(n_var), idx] += 1.0
+        moved = self.dmp.integrate(self.times, probes)
+        cols = np.unique(np.append(joint_of, chain))
+        d_pos = moved.positions[..., cols] - base.positions[..., cols]         # (n_var, T, C)
+        d_vel = moved.velocities[..., cols] - base.velocities[..., cols]
+        p0, v0 = base.positions[:, cols], base.velocities[:, cols]
+        hi_c, lo_c, vm_c = upper[cols], lower[cols], vmax[cols]
+        end_rows = d_pos[:, -1, :].T                                            # (C, n_var) final positions
+        end0 = base.positions[-1].copy()
         q_end = self._q[-1].copy()
+        tol_pose, tol_limit = 1e-5, 1e-3
+        w = self.weights
+        ratio = w.ori / w.pos if w.pos > 0 else 1.0
+        data = self._fk_data
+        model = self.model
 
-        def residual(x):
-            th = theta.copy()
-            th[idx] = x
+        def final_configuration(x):
             q = q_end.copy()
-            q[self._iq] = self.dmp.integrate(self.times, th).positions[-1]
-            return self._pose_residual(q)
+            end = end0.copy()
+            end[cols] += end_rows @ x
+            q[self._iq] = end
+            return q
 
-        start = np.clip(theta[idx], lower[idx], upper[idx])
-        fit = least_squares(residual, start, bounds=(lower[idx], upper[idx]), diff_step=1e-5, xtol=1e-10, ftol=1e-12)
+        def excess(x):
+            """Per-sample limit excesses (T, C) and their derivatives (V, T, C) at x."""
+            p = p0 + np.tensordot(x, d_pos, axes=1)
+            v = v0 + np.tensordot(x, d_vel, axes=1)
+            e = np.maximum(p - hi_c, 0.0) + np.maximum(lo_c - p, 0.0) + np.maximum(np.abs(v) - vm_c, 0.0) / vm_c
+            sign_p = (p > hi_c).astype(float) - (p < lo_c)
+            sign_v = np.where(np.abs(v) > vm_c, np.sign(v), 0.0) / vm_c
+            return e, d_pos * sign_p + d_vel * sign_v
+
+        def fun(x):
+            q = final_configuration(x)
+            parts = [self._pose_residual(q) / tol_pose, unit * x]
+            if limits:
+                # one residual per joint: the root sum of squares of its excesses over all samples
+                parts.append(np.sqrt(np.sum(excess(x)[0] ** 2, axis=0)) / tol_limit)
+            return np.concatenate(parts)
+
+        def jac(x):
+            q = final_configuration(x)
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            frame_jac = pin.getFrameJacobian(model, data, self._fid, pin.LOCAL_WORLD_ALIGNED)
+            m = data.oMf[self._fid]
+            rel = m.rotation @ self._goal_rotation.T
+            rot = ratio * pin.Jlog3(rel) @ rel.T @ frame_jac[3:]
+            full = np.vstack([frame_jac[:3], rot])[:, self._iv]                 # (6, J) per learnt joint
+            parts = [full[:, cols] @ end_rows / tol_pose, np.diag(unit)]
+            if limits:
+                e, de = excess(x)
+                norm = np.sqrt(np.sum(e**2, axis=0))                             # (C,)
+                grad = np.einsum("tc,vtc->cv", e, de) / np.where(norm > 0, norm, 1.0)[:, None]
+                parts.append(grad / tol_limit)
+            return np.vstack(parts)
+
+        fit = least_squares(fun, np.zeros(n_var), jac=jac, bounds=(lo_p[idx] - theta[idx], hi_p[idx] - theta[idx] + 1e-12),
+                            method="trf", xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
         out = theta.copy()
-        out[idx] = fit.x
+        out[idx] += fit.x
         return out
+
+    def _joint_std(self) -> np.ndarray:
+        """(J,) the initial exploration std of each learnt joint's goal: arm joints, the others (rad)."""
+        arm_std, other_std = self.options.exploration_std
+        arms = set(self.robot.profile.groups.get("arms", []))
+        return np.array([arm_std if n in arms else other_std for n in self.joint_names])
 
     # -- rollouts ----------------------------------------------------------------------------------
     def evaluate(self, thetas: np.ndarray, terms: str = "weighted") -> Evaluation:
@@ -645,7 +815,7 @@ def learn_reach(task: ReachingTask, options: PibbOptions | None = None, seed: in
         opts = replace(opts, lower=lower, upper=upper)
     started = time.perf_counter()
     demo_figures = task.report(task.initial_parameters())[1]
-    start = task.adapted_parameters() if warm_start else task.initial_parameters()
+    start = task.warm_start() if warm_start else task.initial_parameters()
     history = optimise(task.cost, start, task.initial_covariance(start), opts,
                        rng=np.random.default_rng(seed), evaluate_mean=task.report, callback=callback)
     seconds = time.perf_counter() - started

@@ -99,3 +99,20 @@ def test_options_are_checked():
         optimise(lambda t: np.zeros(len(t)), np.zeros(2), np.eye(3))
     with pytest.raises(OptionError):
         probabilities(np.array([1.0, np.nan]))
+
+
+def test_covariance_root_reproduces_the_covariance():
+    from learn.pibb import covariance_root
+
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((6, 6))
+    definite = a @ a.T + 0.1 * np.eye(6)
+    root = covariance_root(definite)
+    np.testing.assert_allclose(root @ root.T, definite, atol=1e-12)
+    assert np.allclose(root, np.tril(root))                                 # the Cholesky factor
+    b = rng.standard_normal((6, 2))
+    semi = b @ b.T                                                          # rank 2: no Cholesky factor
+    root = covariance_root(semi)
+    np.testing.assert_allclose(root @ root.T, semi, atol=1e-10)
+    draws = sample(np.zeros(6), definite, 20000, np.random.default_rng(0))
+    np.testing.assert_allclose(np.cov(draws.T), definite, atol=0.15 * np.abs(definite).max())

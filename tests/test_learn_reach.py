@@ -135,3 +135,23 @@ def test_weights_change_what_is_learnt(robot, demo):
         ReachingTask(robot, demo, goal_position=[0, 0, 1], goal_offset=[0, 0, 0.1])
     with pytest.raises(OptionError):
         ReachingTask(robot, demo, options=ReachOptions(lower_body="floating"))
+
+
+def test_warm_start_reaches_inside_the_limits_and_rebalances(robot, demo):
+    """Hand 10 cm higher: moving only the goals runs the raise through a joint limit; the warm start
+    also shapes the weights, keeps the torso still and re-balances the legs for the new motion."""
+    task = ReachingTask(robot, demo, goal_offset=[0.0, 0.0, 0.10])
+    first = task.initial_parameters()
+    goals_only = task.adapted_parameters(limits=False)
+    assert task.evaluate(goals_only, terms="all").terms["limit"][0] > 0.05
+    held_before = task.configurations(first)[0][:, :7].copy()
+    theta = task.warm_start()
+    ev = task.evaluate(theta, terms="all")
+    assert ev.terms["pos"][0] < 2e-4 and ev.terms["ori"][0] < 2e-3
+    assert ev.terms["limit"][0] < 1e-2                                     # the goals alone: > 0.05
+    assert ev.zmp_margin[0] > 0.03
+    change = np.abs(theta - first)[task.dmp.goal_mask()]
+    torso = [task.joint_names.index(n) for n in ("torso_1_joint", "torso_2_joint")]
+    assert change[torso].max() < change.max()                              # the arm does the reaching
+    # the base now balances the warm-started motion, not the demonstration's reproduction
+    assert np.abs(task.configurations(theta)[0][:, :7] - held_before).max() > 1e-4
