@@ -55,26 +55,31 @@ def decode_frame(data: bytes) -> TrackerFrame:
     if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
         raise ProtocolError("'t' must be a finite number")
     poses = {}
+    # plain Python per segment (numpy per small list cost ~8 us a segment, most of the decode)
     for name, seg in msg["segments"].items():
         if name not in SEGMENT_PARENT:
             raise ProtocolError(f"unknown segment {name!r}")
         if not isinstance(seg, dict):
             raise ProtocolError(f"segment {name}: not an object")
         try:
-            p = np.asarray(seg["p"], dtype=float)
-            q = np.asarray(seg["q"], dtype=float)
+            p, q = seg["p"], seg["q"]
+            if not isinstance(p, list) or not isinstance(q, list):
+                raise TypeError
+            p = [float(v) for v in p]
+            q = [float(v) for v in q]
         except (KeyError, TypeError, ValueError):
             raise ProtocolError(f"segment {name}: 'p' and 'q' must be number lists") from None
         valid = seg.get("valid", True)
         if not isinstance(valid, bool):
             raise ProtocolError(f"segment {name}: 'valid' must be true or false")
-        if p.shape != (3,) or q.shape != (4,):
+        if len(p) != 3 or len(q) != 4:
             raise ProtocolError(f"segment {name}: 'p' needs 3 numbers and 'q' 4")
-        if valid and (not np.all(np.isfinite(p)) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9):
-            raise ProtocolError(f"segment {name}: non-finite pose or zero quaternion")
         if valid:
-            q = q / np.linalg.norm(q)
-        poses[name] = (p, q, valid)
+            norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            if not (all(map(math.isfinite, p)) and math.isfinite(norm) and norm >= 1e-9):
+                raise ProtocolError(f"segment {name}: non-finite pose or zero quaternion")
+            q = [v / norm for v in q]
+        poses[name] = (np.array(p), np.array(q), valid)
     return TrackerFrame(float(t), poses)
 
 
