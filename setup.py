@@ -15,6 +15,7 @@ from pathlib import Path
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
+from setuptools.errors import CompileError
 
 
 def _cmeel_prefixes() -> list[Path]:
@@ -37,7 +38,8 @@ class BuildNative(build_ext):
         prefixes = [p for p in _cmeel_prefixes() if (p / "include" / "pinocchio").is_dir()]
         eigen = [p for p in _cmeel_prefixes() if (p / "include" / "eigen3" / "Eigen").is_dir()]
         if not prefixes or not eigen:
-            raise RuntimeError("the Pinocchio and Eigen headers (cmeel wheels) are not in the build environment")
+            # a CompileError lets the optional extension be skipped (the Python engine is used)
+            raise CompileError("the Pinocchio and Eigen headers (cmeel wheels) are not in the build environment")
         import numpy
 
         ext.include_dirs += [str(prefixes[0] / "include"), str(eigen[0] / "include" / "eigen3"), numpy.get_include(),
