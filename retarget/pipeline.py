@@ -455,31 +455,9 @@ def _evaluate(robot: Robot, motion: HumanMotion, poses: _Poses, fps: float, poly
         com[a:b] = com_part[a - lo:b - lo]
         joint_velocities[a:b] = v[a - lo:b - lo][:, robot.idx_v]
         c_lo, c_hi = max(a, n_lead), min(b, n_lead + n_clip)
-        sole_rot = np.empty((len(soles), b - a, 3, 3))
-        sole_pos = np.empty((len(soles), b - a, 3))
-        placed = fidelity.joint_placements(model, configurations[a - lo:b - lo],
-                                           list(landmark_ids.values()) + [j for j, _ in sole_frames])
-        if placed is not None:
-            rots, trans = placed
-            points = {lm: trans[jid][c_lo - a:c_hi - a] for lm, jid in landmark_ids.items()}
-            for i, (jid, frame) in enumerate(sole_frames):
-                sole_rot[i] = rots[jid] @ frame.rotation
-                sole_pos[i] = trans[jid] + rots[jid] @ frame.translation
-        else:
-            points = {lm: np.empty((max(c_hi - c_lo, 0), 3)) for lm in landmark_ids}
-            for k in range(a, b):
-                pin.forwardKinematics(model, data, configurations[k - lo])
-                if c_lo <= k < c_hi:
-                    for lm, jid in landmark_ids.items():
-                        points[lm][k - c_lo] = data.oMi[jid].translation
-                for i, f in enumerate(soles):
-                    m = pin.updateFramePlacement(model, data, f)
-                    sole_rot[i, k - a] = m.rotation
-                    sole_pos[i, k - a] = m.translation
-        for i, (r_start, t_start) in enumerate(start):
-            drift_mm = max(drift_mm, 1e3 * float(np.max(np.linalg.norm(t_start - sole_pos[i], axis=-1))))
-            angle = np.linalg.norm(log3(r_start.T @ sole_rot[i]), axis=-1)
-            drift_deg = max(drift_deg, float(np.degrees(np.max(angle))))
+        points, d_mm, d_deg = _chunk_placements(model, data, configurations[a - lo:b - lo], a, c_lo, c_hi,
+                                                landmark_ids, soles, sole_frames, start)
+        drift_mm, drift_deg = max(drift_mm, d_mm), max(drift_deg, d_deg)
         if c_hi > c_lo:
             frames = slice(drop + c_lo - n_lead, drop + c_hi - n_lead)
             human = {lm: motion.positions[frames, i] for lm, i in human_idx.items()}
@@ -491,6 +469,49 @@ def _evaluate(robot: Robot, motion: HumanMotion, poses: _Poses, fps: float, poly
         joint_velocities=joint_velocities, com=com, zmp=zmp, support_polygon=polygon, metadata={})
     fid = fidelity.report({name: np.concatenate(parts) for name, parts in errors.items()})
     return traj, fid, (drift_mm, drift_deg)
+
+
+def _chunk_placements(model: pin.Model, data: pin.Data, configurations: np.ndarray, a: int, c_lo: int, c_hi: int,
+                      landmark_ids: dict[str, int], soles: list[int], sole_frames: list, start: list
+                      ) -> tuple[dict[str, np.ndarray], float, float]:
+    """Fidelity landmarks and sole drift of one evaluation chunk.
+
+    Args:
+        configurations: (b - a, nq) the chunk's configurations, frames a .. b-1.
+        c_lo, c_hi: the captured frames inside the chunk (landmarks are taken there).
+        landmark_ids: landmark -> joint id. soles: sole frame ids; sole_frames: their (parent joint,
+            placement in it). start: per sole (rotation (3, 3), translation (3,)) at frame 0.
+
+    Returns:
+        landmark -> (c_hi - c_lo, 3) positions (world, m); the largest sole drift in the chunk (mm, deg).
+    """
+    b = a + len(configurations)
+    sole_rot = np.empty((len(soles), b - a, 3, 3))
+    sole_pos = np.empty((len(soles), b - a, 3))
+    placed = fidelity.joint_placements(model, configurations, list(landmark_ids.values()) + [j for j, _ in sole_frames])
+    if placed is not None:
+        rots, trans = placed
+        points = {lm: trans[jid][c_lo - a:c_hi - a] for lm, jid in landmark_ids.items()}
+        for i, (jid, frame) in enumerate(sole_frames):
+            sole_rot[i] = rots[jid] @ frame.rotation
+            sole_pos[i] = trans[jid] + rots[jid] @ frame.translation
+    else:
+        points = {lm: np.empty((max(c_hi - c_lo, 0), 3)) for lm in landmark_ids}
+        for k in range(a, b):
+            pin.forwardKinematics(model, data, configurations[k - a])
+            if c_lo <= k < c_hi:
+                for lm, jid in landmark_ids.items():
+                    points[lm][k - c_lo] = data.oMi[jid].translation
+            for i, f in enumerate(soles):
+                m = pin.updateFramePlacement(model, data, f)
+                sole_rot[i, k - a] = m.rotation
+                sole_pos[i, k - a] = m.translation
+    drift_mm, drift_deg = 0.0, 0.0
+    for i, (r_start, t_start) in enumerate(start):
+        drift_mm = max(drift_mm, 1e3 * float(np.max(np.linalg.norm(t_start - sole_pos[i], axis=-1))))
+        angle = np.linalg.norm(log3(r_start.T @ sole_rot[i]), axis=-1)
+        drift_deg = max(drift_deg, float(np.degrees(np.max(angle))))
+    return points, drift_mm, drift_deg
 
 
 def _kinematic_configurations(robot: Robot, joints: np.ndarray, base_pos: np.ndarray, base_rot: np.ndarray) -> np.ndarray:
@@ -717,7 +738,6 @@ class _ClipBuffer:
 
 def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, chunk: int, progress) -> dict[str, Any]:
     """:func:`convert` over a :class:`retarget.readers.bvh_stream.BvhStream`, writing ``output``."""
-    from retarget.files import SpooledArray, spooled_percentile
     from retarget.smoothing import _block_start, _lookahead, _smooth_window
     from retarget.trajectory import TrajectoryWriter
 
@@ -1040,31 +1060,9 @@ class _StreamEvaluation:
         w.append("zmp", zmp)
         n_lead, n_clip = self.n_lead, self.n_clip
         c_lo, c_hi = max(a, n_lead), min(b, n_lead + n_clip)
-        soles, sole_frames, landmark_ids = self.soles, self.sole_frames, self.landmark_ids
-        sole_rot = np.empty((len(soles), b - a, 3, 3))
-        sole_pos = np.empty((len(soles), b - a, 3))
-        placed = fidelity.joint_placements(model, inner, list(landmark_ids.values()) + [j for j, _ in sole_frames])
-        if placed is not None:
-            rots, trans = placed
-            points = {lm: trans[jid][c_lo - a:c_hi - a] for lm, jid in landmark_ids.items()}
-            for i, (jid, frame) in enumerate(sole_frames):
-                sole_rot[i] = rots[jid] @ frame.rotation
-                sole_pos[i] = trans[jid] + rots[jid] @ frame.translation
-        else:
-            points = {lm: np.empty((max(c_hi - c_lo, 0), 3)) for lm in landmark_ids}
-            for k in range(a, b):
-                pin.forwardKinematics(model, data, inner[k - a])
-                if c_lo <= k < c_hi:
-                    for lm, jid in landmark_ids.items():
-                        points[lm][k - c_lo] = data.oMi[jid].translation
-                for i, f in enumerate(soles):
-                    m = pin.updateFramePlacement(model, data, f)
-                    sole_rot[i, k - a] = m.rotation
-                    sole_pos[i, k - a] = m.translation
-        for i, (r_start, t_start) in enumerate(self.sole_start):
-            self.drift_mm = max(self.drift_mm, 1e3 * float(np.max(np.linalg.norm(t_start - sole_pos[i], axis=-1))))
-            angle = np.linalg.norm(log3(r_start.T @ sole_rot[i]), axis=-1)
-            self.drift_deg = max(self.drift_deg, float(np.degrees(np.max(angle))))
+        points, d_mm, d_deg = _chunk_placements(model, data, inner, a, c_lo, c_hi, self.landmark_ids, self.soles,
+                                                self.sole_frames, self.sole_start)
+        self.drift_mm, self.drift_deg = max(self.drift_mm, d_mm), max(self.drift_deg, d_deg)
         if c_hi > c_lo:
             human_all = buffer.get("human", c_lo - n_lead, c_hi - n_lead)
             human = {lm: human_all[:, i] for i, lm in enumerate(self.human_idx)}

@@ -403,30 +403,13 @@ class _Pass1:
         for t, k in legs.values():
             t.close()
             k.close()
-        stature = float(np.mean(leg_lengths)) / common.LEG_FRACTION_OF_STATURE if leg_lengths else None
-        extent_stature = extent_m + (0.0 if has_top else common.HEAD_JOINT_TO_VERTEX_M)
-        if stature is None or extent_stature > stature:
-            stature, stature_from = extent_stature, "head-top extent" + ("" if has_top else " + 0.10 m")
-        else:
-            stature_from = "leg bones: (thigh + shank) / 0.491"
-        info.update({
-            "unit": unit_name, "unit_scale": scale, "unit_guessed": unit_guessed,
-            "up_axis": up_axis, "up_guessed": up_guessed,
-            "height_m": round(stature, 4),
-            "height_from": stature_from,
-            "head_top_m": round(extent_m, 4),
-            "head_top_from": "head top" if has_top else "head joint (no head top in the source)",
-            "n_frames": int(n), "fps": float(rate),
-            "invalid_frames": {name: 0 for name in segments},
-            "ground": ground_how, "ground_offset_m": round(ground, 6),
-            "heading": heading_how, "heading_deg": round(float(np.degrees(yaw)), 3),
-            "chirality_ok": chirality_ok,
-        })
-        if toe_ahead is not None:
-            info["toes_ahead_m"] = round(toe_ahead, 4)
-        if chirality_ok is False:
-            info.setdefault("notes", []).append(
-                "toes are behind the ankles at frame 0: the data may be mirrored or have left and right swapped")
+        common.record_normalisation(
+            info, unit_name=unit_name, scale=scale, unit_guessed=unit_guessed, up_axis=up_axis,
+            up_guessed=up_guessed,
+            leg_stature=float(np.mean(leg_lengths)) / common.LEG_FRACTION_OF_STATURE if leg_lengths else None,
+            extent_m=extent_m, has_top=has_top, n_frames=int(n), fps=float(rate),
+            invalid_frames={name: 0 for name in segments}, ground_how=ground_how, ground=ground,
+            heading_how=heading_how, yaw=float(yaw), chirality_ok=chirality_ok, toe_ahead=toe_ahead)
         return stream
 
 

@@ -410,31 +410,12 @@ def finish_motion(
     chirality_ok, toe_ahead = _toes_ahead(segments, pos)
 
     extent_m = measure_height(segments, pos, body_top(segments, pos, top))
-    stature = estimate_stature(segments, pos, valid)
-    # the extent from a head joint (no head top) misses the ~10 cm from the head centre to the vertex
-    extent_stature = extent_m + (0.0 if top is not None else HEAD_JOINT_TO_VERTEX_M)
-    if stature is None or extent_stature > stature:
-        stature, stature_from = extent_stature, "head-top extent" + ("" if top is not None else " + 0.10 m")
-    else:
-        stature_from = "leg bones: (thigh + shank) / 0.491"
-    info.update({
-        "unit": unit_name, "unit_scale": scale, "unit_guessed": unit_guessed,
-        "up_axis": up_axis, "up_guessed": up_guessed,
-        "height_m": round(stature, 4),
-        "height_from": stature_from,
-        "head_top_m": round(extent_m, 4),
-        "head_top_from": "head top" if top is not None else "head joint (no head top in the source)",
-        "n_frames": int(pos.shape[0]), "fps": float(raw.fps),
-        "invalid_frames": invalid_counts(segments, valid),
-        "ground": ground_how, "ground_offset_m": round(ground, 6),
-        "heading": heading_how, "heading_deg": round(math.degrees(yaw), 3),
-        "chirality_ok": chirality_ok,
-    })
-    if toe_ahead is not None:
-        info["toes_ahead_m"] = round(toe_ahead, 4)
-    if chirality_ok is False:
-        info.setdefault("notes", []).append(
-            "toes are behind the ankles at frame 0: the data may be mirrored or have left and right swapped")
+    record_normalisation(
+        info, unit_name=unit_name, scale=scale, unit_guessed=unit_guessed, up_axis=up_axis, up_guessed=up_guessed,
+        leg_stature=estimate_stature(segments, pos, valid), extent_m=extent_m, has_top=top is not None,
+        n_frames=int(pos.shape[0]), fps=float(raw.fps), invalid_frames=invalid_counts(segments, valid),
+        ground_how=ground_how, ground=ground, heading_how=heading_how, yaw=yaw, chirality_ok=chirality_ok,
+        toe_ahead=toe_ahead)
     return HumanMotion(raw.fps, segments, pos, quat, valid, source, info)
 
 
@@ -476,3 +457,39 @@ def check_fps(fps: float) -> float:
     return rate
 
 
+
+
+def record_normalisation(info: dict, *, unit_name: str, scale: float, unit_guessed: bool, up_axis: str,
+                         up_guessed: bool, leg_stature: float | None, extent_m: float, has_top: bool, n_frames: int,
+                         fps: float, invalid_frames: dict, ground_how: str, ground: float, heading_how: str,
+                         yaw: float, chirality_ok: bool | None, toe_ahead: float | None) -> None:
+    """Write what the normalisation found into a clip's ``info`` (in place): unit, up axis, stature (the
+    leg-bone estimate, or the head-top extent where that is larger or the legs are missing; a head joint
+    without a head top misses the ~10 cm to the vertex), ground, heading, chirality.
+
+    Args:
+        leg_stature: m, from the leg bones, or None. extent_m: m, the body's height extent. yaw: rad.
+    """
+    extent_stature = extent_m + (0.0 if has_top else HEAD_JOINT_TO_VERTEX_M)
+    if leg_stature is None or extent_stature > leg_stature:
+        stature, stature_from = extent_stature, "head-top extent" + ("" if has_top else " + 0.10 m")
+    else:
+        stature, stature_from = leg_stature, "leg bones: (thigh + shank) / 0.491"
+    info.update({
+        "unit": unit_name, "unit_scale": scale, "unit_guessed": unit_guessed,
+        "up_axis": up_axis, "up_guessed": up_guessed,
+        "height_m": round(stature, 4),
+        "height_from": stature_from,
+        "head_top_m": round(extent_m, 4),
+        "head_top_from": "head top" if has_top else "head joint (no head top in the source)",
+        "n_frames": n_frames, "fps": fps,
+        "invalid_frames": invalid_frames,
+        "ground": ground_how, "ground_offset_m": round(ground, 6),
+        "heading": heading_how, "heading_deg": round(math.degrees(yaw), 3),
+        "chirality_ok": chirality_ok,
+    })
+    if toe_ahead is not None:
+        info["toes_ahead_m"] = round(toe_ahead, 4)
+    if chirality_ok is False:
+        info.setdefault("notes", []).append(
+            "toes are behind the ankles at frame 0: the data may be mirrored or have left and right swapped")
