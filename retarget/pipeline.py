@@ -142,29 +142,12 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
     standing = robot.joint_positions(robot.q_standing)
     angles = np.tile(standing, (n, 1))
     valid = np.ones((n, robot.n_joints), dtype=bool)
-    held: dict[str, str] = {}
     feet = foot_motion(motion)
-    warnings = []
-    if feet.stepping:
-        warnings.append(STEPPING_MESSAGE)
-    leg_joints = set(robot.profile.groups.get("legs", []))
-    active = []
-    for chain in chain_models(robot):
+    active, held, warnings = _active_chains(robot, offsets, feet.stepping)
+    for chain in active:
         spec = chain.spec
-        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in offsets]
-        if missing:
-            held[spec.name] = f"segments {missing} missing from the clip"
-            continue
-        if feet.stepping and set(spec.joints) & leg_joints:
-            held[spec.name] = "stepping: lower body held at the standing posture"
-            continue
-        active.append(chain)
         ok = motion.valid[:, motion.index(spec.parent_segment)] & motion.valid[:, motion.index(spec.child_segment)]
         valid[:, chain.joints] = ok[:, None]
-    joints_of = {spec.name: spec.joints for spec in robot.profile.chains}
-    for name, reason in held.items():
-        if not reason.startswith("stepping"):
-            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
     # base references: pelvis rotation relative to the calibration frame; scaled pelvis path
     pelvis_base = "pelvis" in offsets and not feet.stepping
     r_base = _standing_base_rotation(robot)
@@ -192,6 +175,33 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
     pelvis = motion.position("pelvis")
     base_pos = robot.q_standing[:3] + scale * (pelvis - pelvis[ref])
     return JointTargets(angles, valid, held, ref, base_rot, base_pos, feet.stepping, feet.max_displacement, warnings)
+
+
+def _active_chains(robot: Robot, offsets: dict, stepping: bool) -> tuple[list, dict[str, str], list[str]]:
+    """The chains the clip drives, the held ones with the reason, and the warnings to report.
+
+    A chain is held at the standing posture when a segment it needs is missing from the clip
+    (``offsets``: the anatomical offsets of the segments present), or when the clip steps and the
+    chain moves the legs.
+    """
+    held: dict[str, str] = {}
+    warnings = [STEPPING_MESSAGE] if stepping else []
+    leg_joints = set(robot.profile.groups.get("legs", []))
+    active = []
+    for chain in chain_models(robot):
+        spec = chain.spec
+        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in offsets]
+        if missing:
+            held[spec.name] = f"segments {missing} missing from the clip"
+        elif stepping and set(spec.joints) & leg_joints:
+            held[spec.name] = "stepping: lower body held at the standing posture"
+        else:
+            active.append(chain)
+    joints_of = {spec.name: spec.joints for spec in robot.profile.chains}
+    for name, reason in held.items():
+        if not reason.startswith("stepping"):
+            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
+    return active, held, warnings
 
 
 def _reference_frame(motion: HumanMotion, calibration: str | int) -> int:
@@ -760,24 +770,7 @@ def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, 
     # --- the mapping set-up of map_motion (frame ref lies in the first chunk)
     offsets = anatomical_offsets(head, ref)
     standing = rob.joint_positions(rob.q_standing)
-    held: dict[str, str] = {}
-    warnings = [STEPPING_MESSAGE] if feet.stepping else []
-    leg_joints = set(rob.profile.groups.get("legs", []))
-    active = []
-    for chain in chain_models(rob):
-        spec = chain.spec
-        missing = [s for s in (spec.parent_segment, spec.child_segment) if s not in offsets]
-        if missing:
-            held[spec.name] = f"segments {missing} missing from the clip"
-            continue
-        if feet.stepping and set(spec.joints) & leg_joints:
-            held[spec.name] = "stepping: lower body held at the standing posture"
-            continue
-        active.append(chain)
-    joints_of = {spec.name: spec.joints for spec in rob.profile.chains}
-    for name, reason in held.items():
-        if not reason.startswith("stepping"):
-            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
+    active, held, warnings = _active_chains(rob, offsets, feet.stepping)
     pelvis_base = "pelvis" in offsets and not feet.stepping
     r_base = _standing_base_rotation(rob)
     pelvis_ref = anatomical_rotations(head, ref, ref, ref + 1, offsets, ["pelvis"])["pelvis"][0] if pelvis_base else None
