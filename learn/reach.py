@@ -168,6 +168,10 @@ class ReachOptions:
         min_goal_amplitude: with goal scaling, joints that move less than this (rad, |g - y0|) get a
             fixed forcing-term scale (:func:`learn.dmp.fit`), so that exploring their goal cannot
             multiply their forcing term.
+        twist_radius: the balance IK's twist bound for the lower body
+            (:class:`ik.balance.BalanceOptions`); default None: the lever between the feet only. With
+            the TALOS profile's 0.01 m the IK switches between the two bounds from frame to frame and
+            the wave's hand-10-cm-lower goal ended 20 mm off on both seeds (2.7 mm without it).
     """
 
     effector: str = "right_hand"
@@ -189,6 +193,7 @@ class ReachOptions:
     exploration: str = "task"
     task_exploration: tuple[float, float] = (0.02, 0.02)
     warm_start_margin: tuple[float, float] = (0.002, 0.0)
+    twist_radius: float | str | None = None
 
 
 LOWER_BODY_MODES = ("balanced", "initial", "final", "demo")
@@ -400,7 +405,7 @@ class ReachingTask:
         """Configurations (T, nq) of the two-task IK tracking the rollout of theta (default the DMP
         reproduction) on the learnt joints and the demonstration's other joints, feet fixed, from the
         demonstration's first frame."""
-        from ik.balance import track
+        from ik.balance import BalanceOptions, track
 
         robot = self.robot
         roll = self.dmp.integrate(self.times, theta)
@@ -410,7 +415,8 @@ class ReachingTask:
         rot = np.array([pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() for q in self._q_demo])
         start = self._q_demo[0].copy()
         start[robot.idx_q] = targets[0]
-        return track(robot, targets, velocities, self.fps, base_orientations=rot, q_start=start).configurations
+        return track(robot, targets, velocities, self.fps, base_orientations=rot, q_start=start,
+                     options=BalanceOptions(twist_radius=self.options.twist_radius)).configurations
 
     def warm_start(self, rounds: int = 2) -> np.ndarray:
         """(P,) the start of learning: the goal-adapted DMPs (:meth:`adapted_parameters`) with a lower
