@@ -9,7 +9,16 @@ Per frame k -> k+1 (dt = 1 / fps):
    soles stationary at their initial placement (6-D each, with error feedback so nothing drifts);
 4. secondary task: imitation -- the limited human joint velocities as feedforward plus posture
    feedback towards the limited joint angles, and the base orientation towards its reference;
-5. the solver (``qp`` or ``pinv``) returns v; q_{k+1} = pin.integrate(q_k, v dt).
+5. the solver (``qp`` or ``pinv``) returns v; q_{k+1} = pin.integrate(q_k, v dt). With ``qp`` the
+   multibody ZMP of the frame is kept ``zmp_margin`` inside the polygon and the ground wrench inside
+   a friction and twist bound: the equality-constrained step is tried first and kept when its
+   realised wrench meets both; otherwise the sequential QP linearises the wrench (RNEA
+   derivatives) and re-linearises about what was realised; the twist bound with the profile's small
+   lever is tried before the lever between the feet; where the imitation asks for more than the feet
+   can give, the step coasts (joints keep their rates).
+
+The same step is compiled in ``ik/native/balance_core.cpp`` (``BalanceOptions.engine``); this module
+is its reference and the fallback where it is not built.
 
 Shapes: joint arrays (N, J) in ``Robot.joint_names`` order; configurations (N, nq).
 """
