@@ -177,6 +177,60 @@ def map_motion(motion: HumanMotion, robot: Robot, calibration: str | int = "auto
     return JointTargets(angles, valid, held, ref, base_rot, base_pos, feet.stepping, feet.max_displacement, warnings)
 
 
+def _balance_options(opts: ConvertOptions) -> BalanceOptions:
+    return BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
+
+
+def _limit_chunk(limiter, path: np.ndarray, a: int) -> tuple[np.ndarray, np.ndarray]:
+    """Limited positions and velocities (n, J) of the joint path's chunk that starts at frame ``a``
+    (frame 0 is the limiter's start, clamped into the limits)."""
+    positions = np.empty_like(path)
+    velocities = np.zeros_like(path)
+    i0 = 0
+    if a == 0:
+        limiter.limited_frames += np.abs(limiter.position - path[0]) > 1e-12
+        positions[0] = limiter.position
+        i0 = 1
+    positions[i0:], velocities[i0:] = limiter.run(path[i0:])
+    return positions, velocities
+
+
+class _ChunkedBalance:
+    """:func:`ik.balance.track` across chunks: step k imitates the limited posture of frame k-1 with
+    the velocity that leads into frame k; the tracker is created on frame 0 (standing legs, the
+    first limited posture) and runs each chunk as one block (:meth:`ik.balance.BalanceTracker.run`)."""
+
+    def __init__(self, robot: Robot, fps: float, options: BalanceOptions, progress, n_total: int):
+        self.robot, self.fps, self.options, self.progress, self.n_total = robot, fps, options, progress, n_total
+        self.tracker: BalanceTracker | None = None
+        self.previous: np.ndarray | None = None      # the limited posture of the frame before the chunk
+
+    def run(self, a: int, positions: np.ndarray, velocities: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """Configurations (n, nq) of frames a .. a+n-1 from their limited positions and velocities
+        (n, J) and base orientations (n, 3, 3)."""
+        robot = self.robot
+        out = np.empty((len(positions), robot.model.nq))
+        first = 0
+        if a == 0:
+            q = robot.q_standing.copy()
+            q[robot.idx_q] = positions[0]
+            self.tracker = BalanceTracker(robot, self.fps, q, self.options, rot[0])
+            out[0] = self.tracker.q
+            self.previous, first = positions[0], 1
+        if first < len(positions):
+            # row j of the block: frame a+first+j-1 (row 0: the current state); the last target is
+            # not used (it would lead into the next chunk's first frame)
+            targets = np.vstack([self.previous[None], positions[first:-1], positions[-1:]])
+            vel = np.vstack([velocities[:1], velocities[first:]])
+            rots = np.concatenate([rot[:1], rot[first:]])
+            done = a + first - 1
+            report = None if self.progress is None else (lambda k: self.progress("balance", done + k, self.n_total))
+            qs, _, _ = self.tracker.run(targets, vel, rots, report)
+            out[first:] = qs[1:]
+        self.previous = positions[-1]
+        return out
+
+
 def _active_chains(robot: Robot, offsets: dict, stepping: bool) -> tuple[list, dict[str, str], list[str]]:
     """The chains the clip drives, the held ones with the reason, and the warnings to report.
 
@@ -311,43 +365,21 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     lead_pos = np.tile(rob.q_standing[:3], (n_lead, 1))
     # the result, kept compact: the configurations are split into the trajectory's arrays as they come
     poses = _Poses(rob, n_total)
-    tracker = None
     polygon = None
-    balance = BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
-    prev_limited = None
+    balancer = _ChunkedBalance(rob, fps, _balance_options(opts), progress, n_total)
     stage = "balance" if opts.stabilise else "kinematic"
     for a, path in _joint_path(targets.angles[drop:], targets.valid[drop:], fps, opts, standing, n_lead, n_out,
                                chunk_frames, clock):
         mark = time.perf_counter()
         b = a + path.shape[0]
-        positions = np.empty_like(path)
-        velocities = np.zeros_like(path)
-        i0 = 0
-        if a == 0:
-            limiter.limited_frames += np.abs(limiter.position - path[0]) > 1e-12
-            positions[0] = limiter.position
-            i0 = 1
-        positions[i0:], velocities[i0:] = limiter.run(path[i0:])
+        positions, velocities = _limit_chunk(limiter, path, a)
         rot = base_piece(lead_rot, base_rot_clip, a, b)
         clock["limit"] += time.perf_counter() - mark
         if a == 0 and progress:
             progress("map", 1, 1)
         mark = time.perf_counter()
         if opts.stabilise:
-            # ik.balance.track, frame by frame across chunks: step k imitates the limited posture of
-            # frame k-1 with the velocity that leads into frame k
-            for i in range(path.shape[0]):
-                k = a + i
-                if k == 0:
-                    q = rob.q_standing.copy()
-                    q[rob.idx_q] = positions[0]
-                    tracker = BalanceTracker(rob, fps, q, balance, rot[0])
-                    poses.put(0, tracker.q)
-                else:
-                    poses.put(k, tracker.step(prev_limited, velocities[i], rot[i]))
-                    if progress is not None:
-                        progress("balance", k + 1, n_total)
-                prev_limited = positions[i]
+            poses.put(slice(a, b), balancer.run(a, positions, velocities, rot))
         else:
             poses.put(slice(a, b), _kinematic_configurations(rob, positions, base_piece(lead_pos, base_pos_clip, a, b), rot))
         clock[stage] += time.perf_counter() - mark
@@ -355,6 +387,7 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Callabl
     del base_rot_clip, base_pos_clip, positions, velocities, path, rot
     targets = replace(targets, angles=None, valid=None, base_rotation=None, base_position=None)
     if opts.stabilise:
+        tracker = balancer.tracker
         polygon, relaxed, shortfalls = tracker.polygon, tracker.relaxed_frames, tracker.margin_shortfalls
     else:
         polygon, relaxed, shortfalls = sole_polygon(rob, poses.get(0, 1)[0]), 0, 0
@@ -890,43 +923,23 @@ def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, 
     writer = TrajectoryWriter(output, fps, rob.name, list(rob.joint_names))
     try:
         ev = _StreamEvaluation(rob, fps, n_total, n_lead, n_clip, chunk, writer, human_idx)
-        tracker = None
-        balance = BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
-        prev_limited = None
+        balancer = _ChunkedBalance(rob, fps, _balance_options(opts), progress, n_total)
         stage = "balance" if opts.stabilise else "kinematic"
         for a, path in joint_path():
             mark = time.perf_counter()
             b = a + path.shape[0]
-            positions = np.empty_like(path)
-            velocities = np.zeros_like(path)
-            i0 = 0
-            if a == 0:
-                limiter.limited_frames += np.abs(limiter.position - path[0]) > 1e-12
-                positions[0] = limiter.position
-                i0 = 1
-            positions[i0:], velocities[i0:] = limiter.run(path[i0:])
+            positions, velocities = _limit_chunk(limiter, path, a)
             rot = base_piece(lead_rot, "base_rotation", a, b)
             clock["limit"] += time.perf_counter() - mark
             mark = time.perf_counter()
             qs = np.empty((b - a, rob.model.nq))
             if opts.stabilise:
-                for i in range(path.shape[0]):
-                    k = a + i
-                    if k == 0:
-                        q = rob.q_standing.copy()
-                        q[rob.idx_q] = positions[0]
-                        tracker = BalanceTracker(rob, fps, q, balance, rot[0])
-                        qs[i] = tracker.q
-                    else:
-                        qs[i] = tracker.step(prev_limited, velocities[i], rot[i])
-                        if progress is not None:
-                            progress("balance", k + 1, n_total)
-                    prev_limited = positions[i]
+                qs[:] = balancer.run(a, positions, velocities, rot)
             else:
                 qs[:] = _kinematic_configurations(rob, positions, base_piece(lead_pos, "base_position", a, b), rot)
             clock[stage] += time.perf_counter() - mark
             if a == 0:
-                polygon = tracker.polygon if opts.stabilise else sole_polygon(rob, qs[0])
+                polygon = balancer.tracker.polygon if opts.stabilise else sole_polygon(rob, qs[0])
                 ev.start(qs[0], polygon)
             mark = time.perf_counter()
             ev.add(qs, buffer)
@@ -936,6 +949,7 @@ def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, 
         mark = time.perf_counter()
         ev.finish(buffer)
         clock["evaluate"] += time.perf_counter() - mark
+        tracker = balancer.tracker
         relaxed, shortfalls = (tracker.relaxed_frames, tracker.margin_shortfalls) if opts.stabilise else (0, 0)
         fid = ev.fidelity_report()
         elapsed = time.perf_counter() - started
