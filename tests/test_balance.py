@@ -46,3 +46,22 @@ def test_feet_fixed_zmp_inside_limits_held(name, solver):
     # imitation in the null space: the arms follow their targets
     arms = robot.joints_of(robot.profile.groups["arms"])
     assert np.abs(joints[:, arms] - q[:, arms]).mean() < 0.03
+
+
+def test_twist_bound_from_the_profile_or_the_options():
+    from ik.balance import BalanceTracker
+    from retarget.errors import OptionError
+
+    talos, g1 = load_robot("talos"), load_robot("g1")
+    assert BalanceTracker(talos, 30.0, talos.q_standing)._twist_rows is not None      # profile: 0.01 m
+    assert BalanceTracker(g1, 30.0, g1.q_standing)._twist_rows is None               # profile: none
+    off = BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius=None))
+    assert off._twist_rows is None
+    wide = BalanceTracker(g1, 30.0, g1.q_standing, BalanceOptions(twist_radius=0.02))
+    assert wide._twist_rows is not None
+    # the twist rows bound the vertical moment with the small lever: 0.7 x 0.02 x f_z
+    assert wide._twist_rows[4, 2] == pytest.approx(-0.7 * 0.02)
+    with pytest.raises(OptionError, match="twist radius"):
+        BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius="wide"))
+    with pytest.raises(OptionError, match="twist radius"):
+        BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius=-0.01))

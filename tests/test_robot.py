@@ -108,3 +108,17 @@ def test_unreadable_profile(tmp_path):
 def test_missing_urdf(tmp_path):
     with pytest.raises(ProfileError, match="URDF not found"):
         load_robot(profile=bundled_profile("g1"), urdf=Path(tmp_path) / "none.urdf")
+
+
+def test_profile_balance_section(tmp_path):
+    assert load_robot("talos").profile.balance == {"twist_radius": 0.01}
+    assert load_robot("g1").profile.balance == {}
+    urdf = load_robot("talos").profile.urdf
+    raw = yaml.safe_load(bundled_profile("talos").read_text())
+    for bad, words in (({"twist": 0.01}, "unknown keys ['twist']"), ({"twist_radius": -1}, "must be > 0"),
+                       ({"twist_radius": "wide"}, "must be a number"), ([0.01], "must be a mapping")):
+        raw["balance"] = bad
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump(raw))
+        with pytest.raises(ProfileError, match=words.replace("[", r"\[").replace("]", r"\]")):
+            load_robot(profile=path, urdf=urdf)
