@@ -305,9 +305,10 @@ class BalanceTracker:
         # where that cannot be met, with the lever between the feet (half their distance)
         variants = [(self._twist_rows, False), (self._friction_rows, True)] if use_zmp and self._twist_rows is not None \
             else [(self._friction_rows, True)]
+        probe = self._probe(a, b, v_sec, lower, upper, q_now, v_prev) if use_zmp else None
         for rows, may_coast in variants:
             self._active_rows = rows
-            best = self._frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast)
+            best = self._frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast, probe)
             if not use_zmp or (not best[2].relaxed and best[0][0] <= 1e-3 and best[0][1] <= 1e-3):
                 break
         _, q, result, actual = best
@@ -323,24 +324,31 @@ class BalanceTracker:
         return q
 
 
-    def _frame(self, a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast):
-        """This frame's step with the active friction rows: the probe, else the sequential QP, else
-        (``may_coast``) coasting; returns (score, q, SolverResult, ZMP margin)."""
-        opts, model, robot, config, dt = self.opts, self.model, self.robot, self.config, self.dt
-        if use_zmp:
-            # probe: the step without the ZMP and friction rows, when it is the equality-constrained
-            # optimum inside the bounds; if its realised wrench already meets them, they are inactive
-            # and the linearisation (RNEA derivatives) is not needed
-            probe = self.solver.equality_step(a, b, v_sec, lower, upper, self.weights)
-            if probe is not None:
-                q = pin.integrate(model, q_now, probe.velocity * dt)
-                if opts.sole_projection:
-                    config.update(q)
-                    q = _project_soles(model, config, self.soles, robot)
-                actual, slide = self._realised(q_now, q, v_prev)
-                if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
-                    self.solver.accept(probe.velocity)
-                    return (0.0, 0.0), q, probe, actual
+    def _probe(self, a, b, v_sec, lower, upper, q_now, v_prev):
+        """The step without the ZMP and friction rows, when it is the equality-constrained optimum
+        inside the bounds: (SolverResult, q, realised wrench), or None. If its wrench already meets
+        the rows they are inactive and the linearisation (RNEA derivatives) is not needed."""
+        opts, model, config = self.opts, self.model, self.config
+        probe = self.solver.equality_step(a, b, v_sec, lower, upper, self.weights)
+        if probe is None:
+            return None
+        q = pin.integrate(model, q_now, probe.velocity * self.dt)
+        if opts.sole_projection:
+            config.update(q)
+            q = _project_soles(model, config, self.soles, self.robot)
+        return probe, q, self._realised_wrench(q_now, q, v_prev)
+
+    def _frame(self, a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, may_coast, probe=None):
+        """This frame's step with the active friction rows: the probe (:meth:`_probe`, computed once
+        per frame), else the sequential QP, else (``may_coast``) coasting; returns (score, q,
+        SolverResult, ZMP margin)."""
+        opts, robot = self.opts, self.robot
+        if use_zmp and probe is not None:
+            result, q, wrench = probe
+            actual, slide = self._margins(wrench)
+            if actual >= opts.zmp_margin - 1e-3 and slide <= 1e-3:
+                self.solver.accept(result.velocity)
+                return (0.0, 0.0), q, result, actual
         best = self._sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp)
         if may_coast and use_zmp and (best[2].relaxed or best[0][0] > 1e-3):
             # the imitation asks for more than the feet can give: coast instead (joints keep their
@@ -397,12 +405,20 @@ class BalanceTracker:
 
     def _realised(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> tuple[float, float]:
         """(ZMP margin m, friction excess per newton) of the step q_now -> q actually realised
-        (projection included): the wrench of this frame from the finite differences the reported
-        ZMP uses. Inside a convex polygon the distance to the boundary is the smallest half-plane
-        distance; a load-sharing shortfall counts like a margin shortfall."""
-        opts, fps, fr = self.opts, self.fps, self._active_rows
-        v_eff = pin.difference(self.model, q_now, q) * fps
-        wrench = contact_wrench(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps)
+        (projection included), against the active friction rows (:meth:`_realised_wrench`)."""
+        return self._margins(self._realised_wrench(q_now, q, v_prev))
+
+    def _realised_wrench(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> np.ndarray:
+        """The ground wrench (6,) of this frame for the step q_now -> q, from the finite differences
+        the reported ZMP uses."""
+        v_eff = pin.difference(self.model, q_now, q) * self.fps
+        return contact_wrench(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * self.fps)
+
+    def _margins(self, wrench: np.ndarray) -> tuple[float, float]:
+        """(ZMP margin m, friction excess per newton) of a wrench. Inside a convex polygon the distance
+        to the boundary is the smallest half-plane distance; a load-sharing shortfall counts like a
+        margin shortfall."""
+        opts, fr = self.opts, self._active_rows
         zmp_k = zmp_from_wrench(wrench)
         actual = float(np.min(self._offsets - self._normals @ zmp_k))
         if len(self._share_offsets):

@@ -203,9 +203,10 @@ class BalanceCore {
     Step best;
     // first with the twist bound, then (where it cannot be met) with the lever between the feet
     const bool two = use_zmp && p_.twist_rows.rows() > 0;
+    const Probe probe = use_zmp ? probe_step(a, b, v_sec, lower, upper, q_now, v_prev) : Probe();
     for (int variant = two ? 0 : 1; variant < 2; ++variant) {
       active_rows_ = variant == 0 ? &p_.twist_rows : &p_.friction_rows;
-      best = frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, variant == 1);
+      best = frame(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp, variant == 1, probe);
       if (!use_zmp || (!best.result.relaxed && best.short_by <= 1e-3 && best.slide_by <= 1e-3)) break;
     }
     const VectorXd q = best.q;
@@ -346,25 +347,40 @@ class BalanceCore {
     w0 = to_world * (tau_g - slope * v_g);
   }
 
+  // the equality-constrained step inside the bounds, its configuration and realised wrench
+  // (BalanceTracker._probe); computed once per frame
+  struct Probe {
+    bool ok = false;
+    VectorXd v, q;
+    Eigen::Matrix<double, 6, 1> wrench;
+  };
+
+  Probe probe_step(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
+                   const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev) {
+    Probe pr;
+    if (!equality_step(a, b, v_sec, lower, upper, pr.v)) return pr;
+    VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(pr.v * dt_));
+    if (p_.sole_projection) {
+      update(q);
+      q = project_soles();
+    }
+    pr.q = q;
+    pr.wrench = realised_wrench(q_now, q, v_prev);
+    pr.ok = true;
+    return pr;
+  }
+
   // this frame's step with the active rows: probe, sequential QP, coasting (BalanceTracker._frame)
   Step frame(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const VectorXd& lower,
-             const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, bool may_coast) {
-    const double dt = dt_;
-    if (use_zmp) {
-      VectorXd v_probe;
-      if (equality_step(a, b, v_sec, lower, upper, v_probe)) {
-        VectorXd q = pinocchio::integrate(model_, q_now, VectorXd(v_probe * dt));
-        if (p_.sole_projection) {
-          update(q);
-          q = project_soles();
-        }
-        double actual, slide;
-        realised(q_now, q, v_prev, actual, slide);
-        if (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3) {
-          warm_ = v_probe;
-          has_warm_ = true;
-          return {0.0, 0.0, q, {v_probe, false}, actual};
-        }
+             const VectorXd& upper, const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, bool may_coast,
+             const Probe& probe) {
+    if (use_zmp && probe.ok) {
+      double actual, slide;
+      margins(probe.wrench, actual, slide);
+      if (actual >= p_.zmp_margin - 1e-3 && slide <= 1e-3) {
+        warm_ = probe.v;
+        has_warm_ = true;
+        return {0.0, 0.0, probe.q, {probe.v, false}, actual};
       }
     }
     Step best = sequential_qp(a, b, v_sec, lower, upper, q_now, v_prev, use_zmp);
@@ -443,9 +459,18 @@ class BalanceCore {
 
   // ZMP margin (m) and friction excess per newton of the step q_now -> q as realised (BalanceTracker._realised)
   void realised(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, double& actual, double& slide) {
+    margins(realised_wrench(q_now, q, v_prev), actual, slide);
+  }
+
+  // the ground wrench of this frame for the step q_now -> q (BalanceTracker._realised_wrench)
+  Eigen::Matrix<double, 6, 1> realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev) {
     const double fps = p_.fps;
     const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-    const Eigen::Matrix<double, 6, 1> wrench = contact_wrench(q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
+    return contact_wrench(q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
+  }
+
+  // ZMP margin and friction excess of a wrench against the active rows (BalanceTracker._margins)
+  void margins(const Eigen::Matrix<double, 6, 1>& wrench, double& actual, double& slide) const {
     const Eigen::Vector2d zmp_k = zmp_of(wrench);
     actual = (p_.offsets - p_.normals * zmp_k).minCoeff();
     if (p_.share_offsets.size() > 0)
