@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -208,19 +209,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
     if _streams(args, out, options):
         return _convert_streamed(args, out, options)
     motion = load_motion(args.input, **_overrides(args))
-    if args.quiet:
-        traj = convert(motion, args.robot, urdf=args.urdf, profile=args.profile, **options)
-    else:
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                      TimeElapsedColumn(), transient=True, console=_stderr_console()) as bar:
-            task = bar.add_task(f"converting {Path(args.input).name}", total=None)
-
-            def progress(stage: str, done: int, total: int) -> None:
-                bar.update(task, description=f"{stage} {Path(args.input).name}", completed=done, total=total)
-
-            traj = convert(motion, args.robot, progress=progress, urdf=args.urdf, profile=args.profile, **options)
+    with _conversion_progress(args) as progress:
+        traj = convert(motion, args.robot, progress=progress, urdf=args.urdf, profile=args.profile, **options)
     traj.save(out, format=args.format)
     summary = traj.metadata["summary"]
     if args.json:
@@ -228,6 +218,25 @@ def cmd_convert(args: argparse.Namespace) -> int:
     else:
         print(format_summary(summary, traj, out))
     return 0
+
+
+@contextmanager
+def _conversion_progress(args: argparse.Namespace):
+    """A progress callback (stage, done, total) drawing a bar on stderr, or None with ``--quiet``."""
+    if args.quiet:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    name = Path(args.input).name
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                  TimeElapsedColumn(), transient=True, console=_stderr_console()) as bar:
+        task = bar.add_task(f"converting {name}", total=None)
+
+        def progress(stage: str, done: int, total: int) -> None:
+            bar.update(task, description=f"{stage} {name}", completed=done, total=total)
+
+        yield progress
 
 
 def _streams(args: argparse.Namespace, out: Path, options: dict[str, Any]) -> bool:
@@ -246,8 +255,9 @@ def _convert_streamed(args: argparse.Namespace, out: Path, options: dict[str, An
     from retarget.pipeline import convert_file
     from retarget.report import format_summary
 
-    summary = convert_file(args.input, out, args.robot, urdf=args.urdf, profile=args.profile,
-                           overrides=_overrides(args), **options)
+    with _conversion_progress(args) as progress:
+        summary = convert_file(args.input, out, args.robot, urdf=args.urdf, profile=args.profile,
+                               overrides=_overrides(args), progress=progress, **options)
     if args.json:
         print(json.dumps({"output": str(out), **summary}, indent=2, default=str))
     else:
