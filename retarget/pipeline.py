@@ -426,18 +426,30 @@ def _joint_path(angles: np.ndarray, valid: np.ndarray, fps: float, opts: Convert
     else:
         whole = smooth_causal(angles, fps, valid, model=opts.kalman_model, measurement_std=opts.measurement_std).positions
         chunks = ((a, whole[a:a + chunk]) for a in range(0, whole.shape[0], chunk))
-    last = None
-    for a, positions in chunks:
+    def timed():
+        nonlocal mark
+        for a, positions in chunks:
+            clock["smooth"] += time.perf_counter() - mark
+            yield a, positions
+            mark = time.perf_counter()
         clock["smooth"] += time.perf_counter() - mark
+
+    yield from _framed(timed(), standing, n_lead, n_out)
+
+
+def _framed(chunks, standing: np.ndarray, n_lead: int, n_out: int):
+    """The smoothed clip's pieces (first clip frame, (M, J) rad) framed into the output: the lead-in
+    (``n_lead`` frames blending from ``standing`` into the first posture), the pieces shifted by
+    ``n_lead``, the last posture held ``n_out`` frames. Yields (first output frame, piece)."""
+    last, end = None, 0
+    for a, positions in chunks:
         if a == 0 and n_lead:
             s = _smoothstep(n_lead)[:, None]
             yield 0, standing + s * (positions[0] - standing)
-        last = positions[-1]
+        last, end = positions[-1], a + positions.shape[0]
         yield n_lead + a, positions
-        mark = time.perf_counter()
-    clock["smooth"] += time.perf_counter() - mark
     if n_out:
-        yield n_lead + angles.shape[0], np.tile(last, (n_out, 1))
+        yield n_lead + end, np.tile(last, (n_out, 1))
 
 
 class _Poses:
@@ -890,7 +902,7 @@ def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, 
         f1, q1, x_prev, p_prev = _block_start(first, 1.0 / fps, opts.kalman_model, opts.measurement_std, None)
         r = opts.measurement_std**2
         lookahead = _lookahead(f1, q1, p_prev[0], r) if chunk < n_clip else 0
-        start, last = 0, None
+        start = 0
         while start < n_clip:
             stop = min(n_clip, start + chunk)
             end = stop
@@ -909,23 +921,17 @@ def _convert_stream(stream, output, robot, urdf, profile, opts: ConvertOptions, 
             positions = states[..., 0]
             clock["smooth"] += time.perf_counter() - mark - filling[0]
             filling[0] = 0.0
-            if start == 0 and n_lead:
-                s = _smoothstep(n_lead)[:, None]
-                yield 0, standing + s * (positions[0] - standing)
-            last = positions[-1]
-            yield n_lead + start, positions
+            yield start, positions
             mark = time.perf_counter()
             start = stop
         clock["smooth"] += time.perf_counter() - mark - filling[0]
-        if n_out:
-            yield n_lead + n_clip, np.tile(last, (n_out, 1))
 
     writer = TrajectoryWriter(output, fps, rob.name, list(rob.joint_names))
     try:
         ev = _StreamEvaluation(rob, fps, n_total, n_lead, n_clip, chunk, writer, human_idx)
         balancer = _ChunkedBalance(rob, fps, _balance_options(opts), progress, n_total)
         stage = "balance" if opts.stabilise else "kinematic"
-        for a, path in joint_path():
+        for a, path in _framed(joint_path(), standing, n_lead, n_out):
             mark = time.perf_counter()
             b = a + path.shape[0]
             positions, velocities = _limit_chunk(limiter, path, a)
