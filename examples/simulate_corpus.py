@@ -24,7 +24,7 @@ UPPER_BODY = ("dataset-2_raise-up-right-hand_normal_001.bvh", "dataset-2_wave-ri
 def run_one(job: tuple[str, str, bool]) -> dict:
     warnings.filterwarnings("ignore")
     import retarget
-    from physics.simulate import simulate
+    from retarget.physics.simulate import simulate
 
     path, robot, stabilise = job
     traj = retarget.convert(retarget.load_motion(path), robot, stabilise=stabilise)

@@ -31,16 +31,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ik.dynamics import finite_difference_motion
 from ik.robot import Robot
 from ik.solvers import damped_solve, make_solver
 from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
-from retarget.errors import OptionError
+from stabiliser.errors import OptionError
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
 from stabiliser.wrench_cone import feet_wrench_cone
 from stabiliser.zmp import (
     contact_wrench,
-    finite_difference_motion,
     friction_rows,
     halfplane_rows,
     linearised_wrench,

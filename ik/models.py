@@ -13,7 +13,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from retarget.errors import ProfileError
+from ik.errors import ProfileError
 
 _ROBOTS_SUBDIR = Path("share") / "example-robot-data" / "robots"
 
@@ -53,14 +53,14 @@ def package_dirs() -> list[str]:
 
 def bundled_profile(name: str) -> Path:
     """Path of a bundled robot profile ``data/robots/<name>.yaml`` (works from a wheel too)."""
-    ref = resources.files("data.robots") / f"{name}.yaml"
+    ref = resources.files("ik.profiles") / f"{name}.yaml"
     path = Path(str(ref))
     if not path.is_file():
-        known = sorted(p.stem for p in Path(str(resources.files("data.robots"))).glob("*.yaml"))
+        known = sorted(p.stem for p in Path(str(resources.files("ik.profiles"))).glob("*.yaml"))
         raise ProfileError(f"unknown robot {name!r}; bundled profiles: {', '.join(known)}")
     return path
 
 
 def bundled_robots() -> list[str]:
     """Names of the bundled robot profiles."""
-    return sorted(p.stem for p in Path(str(resources.files("data.robots"))).glob("*.yaml"))
+    return sorted(p.stem for p in Path(str(resources.files("ik.profiles"))).glob("*.yaml"))

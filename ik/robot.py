@@ -20,7 +20,7 @@ import pinocchio as pin
 import yaml
 
 from ik.models import bundled_profile, example_robot_data_dir
-from retarget.errors import ProfileError
+from ik.errors import ProfileError
 
 
 @dataclass(frozen=True)

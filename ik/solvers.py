@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retarget.errors import OptionError
+from stabiliser.errors import OptionError
 
 
 @dataclass

@@ -1,17 +1,20 @@
-"""The project's exception types.
+"""The project's exception types, all on one base class, :class:`RetargetError`.
 
 Every error that a user can cause (a bad file, a bad option, a bad robot profile) is a
 :class:`RetargetError`. Its message is one line that names the file and the place in it, so the CLI
-can print it as it is and exit with code 2.
+can print it as it is and exit with code 2. The base class and :class:`OptionError` live in the
+lowest layer (:mod:`stabiliser.errors`), :class:`ProfileError` in :mod:`ik.errors`; this module
+adds :class:`InputError` and gathers them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ik.errors import ProfileError
+from stabiliser.errors import OptionError, RetargetError
 
-class RetargetError(Exception):
-    """Base class of every error the toolkit raises on purpose."""
+__all__ = ["InputError", "OptionError", "ProfileError", "RetargetError"]
 
 
 class InputError(RetargetError):
@@ -31,11 +34,3 @@ class InputError(RetargetError):
         if where:
             prefix = f"{prefix}: {where}"
         super().__init__(f"{prefix}: {message}")
-
-
-class ProfileError(RetargetError):
-    """A robot profile or URDF is unusable (missing frames or joints, undecomposable chain)."""
-
-
-class OptionError(RetargetError):
-    """An option has an impossible value (negative fps, unknown solver, ...)."""

@@ -96,7 +96,7 @@ def errors(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[s
     """
     dh, dr = descriptors(human), descriptors(robot)
     out: dict[str, np.ndarray] = {}
-    for name in dh.keys() & dr.keys():
+    for name in [n for n in dh if n in dr]:          # dh's order: the pooled figures sum in a fixed order
         err = np.abs(dh[name] - dr[name])
         if name.endswith("azimuth"):
             err = np.abs((dh[name] - dr[name] + 180.0) % 360.0 - 180.0)

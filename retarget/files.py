@@ -1,33 +1,85 @@
-"""Atomic file output: every file the toolkit writes appears whole or not at all."""
+"""Files the toolkit writes and the scratch data it keeps on disk.
+
+- :class:`AtomicFile`, :func:`atomic_write_bytes`, :func:`atomic_write_text`: every file appears
+  whole or not at all (a temporary file in the same folder, then ``os.replace``).
+- :func:`json_default`: the one JSON encoder hook for numpy arrays and scalars and paths.
+- :class:`SpooledArray` and the order statistics over spooled columns: per-frame data of a long
+  clip kept in temporary files, not in memory.
+"""
 
 from __future__ import annotations
 
 import os
+import tempfile
 import uuid
 from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+
+class AtomicFile:
+    """A temporary file beside ``path`` that replaces ``path`` on :meth:`commit`.
+
+    A reader never sees a half-written file, and a failed write (:meth:`discard`, or an exception
+    inside ``with AtomicFile(path) as tmp: ...``) leaves nothing behind. The temporary file is
+    created empty with the usual permissions (0666 less umask), named ``.<name>.<random><suffix>``.
+
+    Attributes:
+        path: the file to write. tmp: the temporary file (open it, or hand its name to a writer).
+    """
+
+    def __init__(self, path: str | Path, suffix: str = ".tmp"):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = self.path.parent / f".{self.path.name}.{uuid.uuid4().hex[:12]}{suffix}"
+        os.close(os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+
+    def open(self, mode: str = "wb", **kwargs: Any) -> IO:
+        """The temporary file opened for writing (``"wb"`` or a text mode with ``encoding``)."""
+        return open(self.tmp, mode, **kwargs)
+
+    def commit(self) -> Path:
+        """Move the temporary file into place; returns ``path``."""
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        """Delete the temporary file (nothing is written)."""
+        self.tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> AtomicFile:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.discard()
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``, so a
-    reader never sees a half-written file and a failed write leaves nothing behind. The file gets
-    the usual permissions (0666 less umask)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``data`` to ``path`` atomically (:class:`AtomicFile`)."""
+    with AtomicFile(path) as out, out.open("wb") as fh:
+        fh.write(data)
+    return Path(path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """:func:`atomic_write_bytes` for UTF-8 text (line ends written as given)."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def json_default(obj: Any) -> Any:
+    """``json.dumps(..., default=json_default)``: numpy arrays become lists, numpy scalars (bool,
+    integer, floating) Python numbers, paths strings."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 # --- spooled per-frame data (bounded memory for long clips) --------------------------------------
@@ -43,10 +95,6 @@ class SpooledArray:
     """
 
     def __init__(self, row_shape: tuple[int, ...] = (), dtype=float, folder: str | Path | None = None):
-        import tempfile
-
-        import numpy as np
-
         self.row_shape = tuple(int(s) for s in row_shape)
         self.dtype = np.dtype(dtype)
         self.row_bytes = self.dtype.itemsize * int(np.prod(self.row_shape, dtype=int))
@@ -55,8 +103,6 @@ class SpooledArray:
 
     def append(self, rows) -> None:
         """Append rows (M, *row_shape) (or M scalars)."""
-        import numpy as np
-
         a = np.ascontiguousarray(rows, dtype=self.dtype).reshape((-1, *self.row_shape))
         self._file.seek(0, os.SEEK_END)
         self._file.write(a.data if a.size else b"")
@@ -64,8 +110,6 @@ class SpooledArray:
 
     def read(self, start: int = 0, stop: int | None = None):
         """Rows [start, stop) as a new writable array (M, *row_shape)."""
-        import numpy as np
-
         stop = self.n if stop is None else min(stop, self.n)
         count = max(stop - start, 0)
         buf = bytearray(count * self.row_bytes)
@@ -90,8 +134,6 @@ class SpooledArray:
 
 def _values_in(columns, lo: float, hi: float, size: int):
     """Count, min and max of the values v with lo <= v < hi over the spooled columns."""
-    import numpy as np
-
     count, vmin, vmax = 0, np.inf, -np.inf
     for col in columns:
         for piece in col.chunks(size):
@@ -107,8 +149,6 @@ def order_statistic(columns, rank: int, limit: int = 1 << 20, size: int = 1 << 2
     ``columns`` (:class:`SpooledArray`), exactly, holding at most about ``limit`` values at once:
     the candidate value range is narrowed by histograms until it holds few enough values, which
     are then sorted. The values must not be NaN."""
-    import numpy as np
-
     lo, hi, below = -np.inf, np.inf, 0
     while True:
         count, vmin, vmax = _values_in(columns, lo, hi, size)
@@ -135,8 +175,6 @@ def order_statistic(columns, rank: int, limit: int = 1 << 20, size: int = 1 << 2
 def spooled_percentile(columns, percent: float) -> float:
     """``np.percentile(np.concatenate(values), percent)`` (linear method) of spooled 1-D columns,
     exactly (same order statistics, same interpolation arithmetic), in bounded memory."""
-    import numpy as np
-
     n = sum(c.n for c in columns)
     if n == 0:
         return float("nan")
@@ -153,8 +191,6 @@ def spooled_percentile(columns, percent: float) -> float:
 
 def spooled_median(columns) -> float:
     """``np.median(np.concatenate(values))`` of spooled 1-D columns, exactly, in bounded memory."""
-    import numpy as np
-
     n = sum(c.n for c in columns)
     if n == 0:
         return float("nan")

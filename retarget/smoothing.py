@@ -149,13 +149,30 @@ def smooth_offline_chunks(angles: np.ndarray, fps: float, valid: np.ndarray | No
     angles = np.asarray(angles, dtype=float)
     n, j = angles.shape
     valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
-    first = _first_valid(angles, valid) if n else np.zeros(j)
-    f1, q1, x_prev, p_start = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
+    first = first_valid(angles, valid) if n else np.zeros(j)
+    yield from smooth_offline_windows(n, first, fps, lambda a, b: (angles[a:b], valid[a:b]), model, measurement_std,
+                                      process_std, chunk)
+
+
+def smooth_offline_windows(n: int, first: np.ndarray, fps: float, window, model: str = "cv",
+                           measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None,
+                           chunk: int = 8192):
+    """:func:`smooth_offline_chunks` over frames that a callback gives window by window (a clip
+    mapped chunk by chunk as it is read: the conversion engine).
+
+    Args:
+        n: the clip's frames. first: (J,) each joint's first measured angle, rad (the filter's
+            start). window: ``window(a, b)`` -> angles (b - a, J) rad and valid (b - a, J) bool of
+            frames [a, b); called with increasing ``a`` and with ``b`` at most a lookahead (plus
+            the unmeasured frames in it) past the chunk being smoothed.
+
+    Yields:
+        (start, stop, states) as :func:`smooth_offline_chunks`.
+    """
+    f1, q1, x_prev, p_prev = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
     r = measurement_std**2
     chunk = max(int(chunk), 1)
-    lookahead = _lookahead(f1, q1, p_start[0], r) if chunk < n else 0
-    p_prev = p_start
-    unmeasured = np.cumsum(np.concatenate([[0], ~valid.all(axis=1)])) if chunk < n else None
+    lookahead = _lookahead(f1, q1, p_prev[0], r) if chunk < n else 0
     start = 0
     while start < n:
         stop = min(n, start + chunk)
@@ -163,10 +180,15 @@ def smooth_offline_chunks(angles: np.ndarray, fps: float, valid: np.ndarray | No
         if stop < n:
             # lookahead, plus one frame for every unmeasured frame inside it
             end = min(n, stop + lookahead)
-            while end < n and stop + lookahead + unmeasured[end] - unmeasured[stop] > end:
-                end = min(n, stop + lookahead + int(unmeasured[end] - unmeasured[stop]))
-        states, x_prev, p_prev = _smooth_window(angles[start:end], valid[start:end], stop - start, f1, q1, r,
-                                                x_prev, p_prev, predict=start > 0)
+            while True:
+                unmeasured = int(np.sum(~window(stop, end)[1].all(axis=1)))
+                want = min(n, stop + lookahead + unmeasured)
+                if want <= end:
+                    break
+                end = want
+        angles, valid = window(start, end)
+        states, x_prev, p_prev = _smooth_window(angles, valid, stop - start, f1, q1, r, x_prev, p_prev,
+                                                predict=start > 0)
         yield start, stop, states
         start = stop
 
@@ -320,7 +342,7 @@ def _smooth_offline_loop(angles: np.ndarray, fps: float, valid: np.ndarray | Non
     angles = np.asarray(angles, dtype=float)
     n, j = angles.shape
     valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
-    first = _first_valid(angles, valid)
+    first = first_valid(angles, valid)
     f1, q1, x, p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
     r = measurement_std**2
     m = f1.shape[0]
@@ -347,7 +369,7 @@ def _smooth_offline_loop(angles: np.ndarray, fps: float, valid: np.ndarray | Non
     return _split(xs.reshape(n, j * m), j, m)
 
 
-def _first_valid(angles: np.ndarray, valid: np.ndarray) -> np.ndarray:
+def first_valid(angles: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(J,) each joint's first measured angle (its first angle where it is never measured)."""
     idx = np.argmax(valid, axis=0)
     return angles[idx, np.arange(angles.shape[1])]

@@ -30,8 +30,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from retarget.errors import InputError
-from retarget.files import atomic_write_bytes as atomic_write
+from retarget.files import AtomicFile, SpooledArray, atomic_write_bytes, json_default
 
 FORMAT_VERSION = 1
 
@@ -79,26 +77,22 @@ class Trajectory:
         path = Path(path)
         fmt = format or ("csv" if path.suffix.lower() == ".csv" else "npz")
         if fmt == "npz":
-            _write_npz(path, {
-                "fps": np.float64(self.fps), "robot": np.str_(self.robot), "joint_names": np.array(self.joint_names),
-                "base_position": self.base_position, "base_orientation": self.base_orientation,
-                "joint_positions": self.joint_positions, "joint_velocities": self.joint_velocities,
-                "com": self.com, "zmp": self.zmp, "support_polygon": self.support_polygon,
-                "metadata": np.str_(json.dumps(self.metadata, default=_json_default)),
-                "format_version": np.int64(FORMAT_VERSION)})
+            frames = {name: getattr(self, name) for name in FRAME_ARRAYS}
+            _write_npz(path, _npz_entries(self.fps, self.robot, self.joint_names, frames, self.support_polygon,
+                                          self.metadata), self.n_frames)
             return path
         if fmt == "csv":
             data = self._csv_text().encode()
         else:
             raise ValueError(f"unknown trajectory format {fmt!r} (npz or csv)")
-        atomic_write(path, data)
+        atomic_write_bytes(path, data)
         return path
 
     def _csv_text(self) -> str:
         out = io.StringIO()
         out.write(f"# fps: {json.dumps(self.fps)}\n# robot: {json.dumps(self.robot)}\n")
         out.write(f"# support_polygon: {json.dumps(self.support_polygon.tolist())}\n")
-        out.write(f"# metadata: {json.dumps(self.metadata, default=_json_default)}\n")
+        out.write(f"# metadata: {json.dumps(self.metadata, default=json_default)}\n")
         writer = csv.writer(out, lineterminator="\n")
         header = ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"]
         header += list(self.joint_names) + [f"{n}_vel" for n in self.joint_names]
@@ -111,22 +105,34 @@ class Trajectory:
         return out.getvalue()
 
 
-def _write_npz(path: Path, arrays: dict[str, Any]) -> None:
-    """The arrays as a compressed NPZ (what ``np.savez_compressed`` writes, at zlib level 1: about
-    1.5x faster, 5 % larger), streamed array by array into a temporary file in the same folder that
-    then replaces ``path`` (no whole-file buffer; a failed write leaves nothing behind)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
-            for name, value in arrays.items():
-                with archive.open(f"{name}.npy", "w", force_zip64=True) as entry:
+def _npz_entries(fps: float, robot: str, joint_names: list[str], frames: dict[str, Any],
+                 support_polygon: np.ndarray, metadata: dict[str, Any]) -> dict[str, Any]:
+    """The entries of a trajectory NPZ, in the file's order; ``frames``: the per-frame arrays
+    (:data:`FRAME_ARRAYS`), each an array or a :class:`retarget.files.SpooledArray`."""
+    entries: dict[str, Any] = {"fps": np.float64(fps), "robot": np.str_(robot), "joint_names": np.array(joint_names)}
+    entries.update({name: frames[name] for name in FRAME_ARRAYS})
+    entries.update({"support_polygon": np.asarray(support_polygon),
+                    "metadata": np.str_(json.dumps(metadata, default=json_default)),
+                    "format_version": np.int64(FORMAT_VERSION)})
+    return entries
+
+
+def _write_npz(path: Path, entries: dict[str, Any], n_frames: int) -> None:
+    """The entries as a compressed NPZ (what ``np.savez_compressed`` writes, at zlib level 1: faster,
+    slightly larger), streamed entry by entry into an :class:`retarget.files.AtomicFile` (no
+    whole-file buffer; a failed write leaves nothing behind). A spooled entry is copied piece by
+    piece (``n_frames`` rows)."""
+    with AtomicFile(path) as out, out.open("wb") as fh, \
+            zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+        for name, value in entries.items():
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as entry:
+                if isinstance(value, SpooledArray):
+                    header = {"descr": np.lib.format.dtype_to_descr(value.dtype), "fortran_order": False,
+                              "shape": (n_frames, *value.row_shape)}
+                    np.lib.format.write_array_header_1_0(entry, header)
+                    value.copy_to(entry)
+                else:
                     np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 #: The per-frame arrays of a trajectory NPZ, with their row shapes (J: the joints).
@@ -148,8 +154,6 @@ class TrajectoryWriter:
     """
 
     def __init__(self, path: str | Path, fps: float, robot: str, joint_names: list[str]):
-        from retarget.files import SpooledArray
-
         self.path = Path(path)
         self.fps, self.robot, self.joint_names = float(fps), str(robot), list(joint_names)
         j = len(self.joint_names)
@@ -175,32 +179,9 @@ class TrajectoryWriter:
         counts = {name: s.n for name, s in self.spools.items()}
         if len(set(counts.values())) != 1:
             raise ValueError(f"per-frame arrays of different lengths: {counts}")
-        n = self.n_frames
-        arrays: dict[str, Any] = {"fps": np.float64(self.fps), "robot": np.str_(self.robot),
-                                  "joint_names": np.array(self.joint_names)}
-        arrays.update({name: self.spools[name] for name in FRAME_ARRAYS[:4]})
-        arrays.update({"com": self.spools["com"], "zmp": self.spools["zmp"],
-                       "support_polygon": np.asarray(support_polygon),
-                       "metadata": np.str_(json.dumps(metadata, default=_json_default)),
-                       "format_version": np.int64(FORMAT_VERSION)})
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.parent / f".{self.path.name}.{uuid.uuid4().hex[:12]}.tmp"
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         try:
-            with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
-                for name, value in arrays.items():
-                    with archive.open(f"{name}.npy", "w", force_zip64=True) as entry:
-                        if isinstance(value, np.ndarray) or np.isscalar(value) or isinstance(value, np.generic):
-                            np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
-                        else:
-                            header = {"descr": np.lib.format.dtype_to_descr(value.dtype), "fortran_order": False,
-                                      "shape": (n, *value.row_shape)}
-                            np.lib.format.write_array_header_1_0(entry, header)
-                            value.copy_to(entry)
-            os.replace(tmp, self.path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
+            _write_npz(self.path, _npz_entries(self.fps, self.robot, self.joint_names, self.spools,
+                                               support_polygon, metadata), self.n_frames)
         finally:
             self.close()
         return self.path
@@ -209,16 +190,6 @@ class TrajectoryWriter:
         """Delete the spools (nothing is written)."""
         for s in self.spools.values():
             s.close()
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 _NPZ_KEYS = ("fps", "robot", "joint_names", "base_position", "base_orientation", "joint_positions",

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retarget.errors import OptionError
+from stabiliser.errors import OptionError
 from stabiliser.zmp import GRAVITY
 
 

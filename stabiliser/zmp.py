@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from stabiliser.support import halfplanes
+
 GRAVITY = 9.81
 
 
@@ -54,81 +56,13 @@ def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
     return zmp_from_wrench(contact_wrench(model, data, q, v, a), z_ground)
 
 
-def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: float,
-                             engine: str = "auto") -> tuple[np.ndarray, np.ndarray]:
-    """Velocities and accelerations (N, nv) of a configuration trajectory (N, nq) on the manifold.
-
-    Central differences inside, one-sided at the ends: v_k = (q_{k+1} (-) q_{k-1}) / 2dt,
-    a_k = ((q_{k+1} (-) q_k) - (q_k (-) q_{k-1})) / dt^2 (velocities in the local frame of the base,
-    as Pinocchio expects). ``engine``: ``"auto"`` uses the compiled loop (``ik.native``) for more
-    than three configurations when it is built; ``"python"`` never.
-    """
-    n = len(configurations)
-    if n > 3 and engine != "python":
-        from ik.native import balance_module
-
-        module = balance_module()
-        if module is not None:
-            v, a = module.finite_difference_motion(model, np.ascontiguousarray(configurations, dtype=float), float(fps))
-            return np.asarray(v), np.asarray(a)
-    dt = 1.0 / fps
-    steps = np.array([pin.difference(model, configurations[k], configurations[k + 1]) for k in range(n - 1)]) / dt
-    if n == 1:
-        zero = np.zeros((1, model.nv))
-        return zero, zero
-    v = np.empty((n, model.nv))
-    v[0] = steps[0]
-    v[-1] = steps[-1]
-    v[1:-1] = 0.5 * (steps[:-1] + steps[1:])
-    a = np.zeros((n, model.nv))
-    a[1:-1] = (steps[1:] - steps[:-1]) / dt
-    if n > 2:
-        a[0] = a[1]
-        a[-1] = a[-2]
-    return v, a
-
-
-def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0,
-                        engine: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Velocities, accelerations (:func:`finite_difference_motion`), multibody ZMP and CoM of a whole
-    configuration trajectory, in one pass.
-
-    Args:
-        configurations: (N, nq) sampled at ``fps`` (Hz).
-        engine: ``"auto"`` (compiled, ``ik.native``, when available), ``"native"`` or ``"python"``.
-
-    Returns:
-        v (N, nv), a (N, nv), zmp (N, 2) m, com (N, 3) m (world).
-    """
-    from ik.native import balance_module, unavailable_reason
-
-    configurations = np.ascontiguousarray(configurations, dtype=float)
-    module = None if engine == "python" else balance_module()
-    if engine == "native" and module is None:
-        raise RuntimeError(f"native dynamics unavailable: {unavailable_reason()}")
-    if module is not None and len(configurations):
-        v, a, zmp, com = module.trajectory_dynamics(model, configurations, float(fps), float(z_ground))
-        return np.asarray(v), np.asarray(a), np.asarray(zmp), np.asarray(com)
-    data = model.createData()
-    v, a = finite_difference_motion(model, configurations, fps, engine="python")
-    zmp = np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
-                    for k in range(len(configurations))]).reshape(-1, 2)
-    com = np.array([pin.centerOfMass(model, data, q) for q in configurations]).reshape(-1, 3)
-    return v, a, zmp, com
-
-
-def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
-    """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
-    return trajectory_dynamics(model, configurations, fps, z_ground)[2]
-
-
 def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
                       v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The ground wrench of frame k as an affine function of the velocity chosen there: ``W v + w0``.
 
     The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central
     velocity ``(v_prev + v) / 2`` and acceleration ``(v - v_prev) / dt`` (the differences the
-    reported ZMP uses, :func:`finite_difference_motion`); the base rows of RNEA are linearised in
+    reported ZMP uses, :func:`ik.dynamics.finite_difference_motion`); the base rows of RNEA are linearised in
     ``v`` about ``v_guess`` (default ``v_prev``; mass matrix and RNEA velocity derivatives), then
     moved to the world origin. Re-linearising about the solution (sequential QP) makes it exact.
 
@@ -168,8 +102,6 @@ def halfplane_rows(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 def zmp_rows(polygon: np.ndarray, margin: float) -> np.ndarray:
     """Rows R (K, 6) with ``R w <= 0`` iff the ZMP of wrench w is ``margin`` inside the polygon."""
-    from stabiliser.support import halfplanes
-
     normals, offsets = halfplanes(polygon)
     return halfplane_rows(normals, offsets - margin)
 

@@ -7,7 +7,7 @@ import pytest
 from ik.balance import BalanceOptions, track
 from ik.robot import load_robot
 from stabiliser.support import signed_distance
-from stabiliser.zmp import trajectory_zmp
+from ik.dynamics import trajectory_zmp
 
 
 def arm_motion(robot, n=150, fps=30.0):

@@ -1,6 +1,6 @@
-"""bench.stages: the benchmark runs and reports every stage, the floor and the ratio."""
+"""retarget.bench.stages: the benchmark runs and reports every stage, the floor and the ratio."""
 
-from bench.stages import format_table, loop_motion, run_benchmark
+from retarget.bench.stages import format_table, loop_motion, run_benchmark
 from tests.conftest import REPO
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"
@@ -28,7 +28,7 @@ def test_loop_motion_is_continuous():
 
 
 def test_stream_latency_on_loopback():
-    from bench.stages import stream_latency
+    from retarget.bench.stages import stream_latency
     from tests.conftest import DATA, require
 
     clip = require(DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh")

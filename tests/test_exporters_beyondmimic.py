@@ -1,4 +1,4 @@
-"""exporters.beyondmimic: headerless CSV, base x,y,z + quaternion x,y,z,w + joints in robot order."""
+"""retarget.exporters.beyondmimic: headerless CSV, base x,y,z + quaternion x,y,z,w + joints in robot order."""
 
 import dataclasses
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters import export
-from exporters.model import resolve_model
+from retarget.exporters import export
+from retarget.exporters.model import resolve_model
 from tests.conftest import REPO, converted
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"

@@ -1,4 +1,4 @@
-"""exporters.bodies: link poses against an independent URDF forward kinematics, velocities against
+"""retarget.exporters.bodies: link poses against an independent URDF forward kinematics, velocities against
 finite differences of those poses.
 
 The helpers here (:func:`urdf_forward_kinematics`, :func:`smooth_trajectory`) are shared by the
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters.bodies import body_frame_ids, body_states, in_root_frame
-from exporters.model import configurations, resolve_model
+from retarget.exporters.bodies import body_frame_ids, body_states, in_root_frame
+from retarget.exporters.model import configurations, resolve_model
 from retarget.trajectory import Trajectory
 
 

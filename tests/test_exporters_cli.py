@@ -1,4 +1,4 @@
-"""exporters.cli (``retarget export``): end to end on converted clips, and one-line errors, exit code 2."""
+"""retarget.exporters.cli (``retarget export``): end to end on converted clips, and one-line errors, exit code 2."""
 
 import argparse
 import csv
@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from exporters import cli
+from retarget.exporters import cli
 from tests.conftest import DATA, REPO, converted, require
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"
@@ -75,7 +75,7 @@ def test_default_output_name_and_quiet(talos_npz, tmp_path, monkeypatch, capsys)
 def test_urdf_option_and_csv_trajectory(tmp_path, capsys):
     traj = converted(SAMPLE, "g1", stabilise=False)[1]
     src = traj.save(tmp_path / "reach_g1.csv")
-    from exporters.model import resolve_model
+    from retarget.exporters.model import resolve_model
 
     urdf = resolve_model(traj).urdf
     out = tmp_path / "reach.npz"

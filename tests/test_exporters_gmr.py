@@ -1,4 +1,4 @@
-"""exporters.gmr: the pickled dict, root pose x,y,z,w, dofs, link positions in the root frame
+"""retarget.exporters.gmr: the pickled dict, root pose x,y,z,w, dofs, link positions in the root frame
 (against an independent FK), and a pickle that does not depend on NumPy 2's module names."""
 
 import pickle
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters import export
-from exporters.gmr import KEYS
-from exporters.model import resolve_model
+from retarget.exporters import export
+from retarget.exporters.gmr import KEYS
+from retarget.exporters.model import resolve_model
 from tests.conftest import REPO, converted
 from tests.test_exporters_bodies import independent_body_poses, smooth_trajectory, urdf_tree
 

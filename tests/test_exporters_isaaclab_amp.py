@@ -1,4 +1,4 @@
-"""exporters.isaaclab_amp: the NPZ keys, dtypes and shapes; dofs round trip; link poses against an
+"""retarget.exporters.isaaclab_amp: the NPZ keys, dtypes and shapes; dofs round trip; link poses against an
 independent FK; quaternions w,x,y,z; velocities against finite differences."""
 
 import dataclasses
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters import export
-from exporters.isaaclab_amp import KEYS
+from retarget.exporters import export
+from retarget.exporters.isaaclab_amp import KEYS
 from tests.conftest import REPO, converted
 from tests.test_exporters_bodies import (
     central_difference,
@@ -57,7 +57,7 @@ def test_dofs_round_trip(sample):
 def test_bodies_match_independent_fk_and_quaternions_are_wxyz(sample):
     traj, z = sample
     frames = [0, traj.n_frames // 2, traj.n_frames - 1]
-    from exporters.model import resolve_model
+    from retarget.exporters.model import resolve_model
 
     urdf = resolve_model(traj).urdf
     assert sorted(z["body_names"].tolist()) == sorted(urdf_tree(str(urdf))[1])

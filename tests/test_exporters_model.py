@@ -1,11 +1,11 @@
-"""exporters.model: which robot model, joints matched by name, configurations, rejected trajectories."""
+"""retarget.exporters.model: which robot model, joints matched by name, configurations, rejected trajectories."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from exporters.model import check_trajectory, configurations, joint_order, resolve_model
+from retarget.exporters.model import check_trajectory, configurations, joint_order, resolve_model
 from retarget.errors import InputError, OptionError, ProfileError
 from tests.conftest import REPO
 from tests.test_exporters_bodies import smooth_trajectory

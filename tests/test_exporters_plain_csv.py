@@ -1,4 +1,4 @@
-"""exporters.plain_csv: header, round trip of time, base pose (quaternion x,y,z,w) and joints."""
+"""retarget.exporters.plain_csv: header, round trip of time, base pose (quaternion x,y,z,w) and joints."""
 
 import csv
 import dataclasses
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters import export
+from retarget.exporters import export
 from tests.conftest import REPO, converted
 from tests.test_exporters_bodies import smooth_trajectory
 

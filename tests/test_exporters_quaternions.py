@@ -1,10 +1,10 @@
-"""exporters.quaternions: x,y,z,w <-> w,x,y,z, matrices, sign continuity (checked against scipy)."""
+"""retarget.exporters.quaternions: x,y,z,w <-> w,x,y,z, matrices, sign continuity (checked against scipy)."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from exporters.quaternions import (
+from retarget.exporters.quaternions import (
     continuous,
     matrix_from_xyzw,
     normalised,

@@ -1,12 +1,12 @@
-"""exporters.registry: the format names, unknown formats, dispatch, atomic writing."""
+"""retarget.exporters.registry: the format names, unknown formats, dispatch, atomic writing."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-import exporters
-from exporters.registry import Format, export, export_file, format_names, get_format, register
+import retarget.exporters
+from retarget.exporters.registry import Format, export, export_file, format_names, get_format, register
 from retarget.errors import InputError, OptionError
 from tests.test_exporters_bodies import smooth_trajectory
 
@@ -20,7 +20,7 @@ def test_builtin_formats():
     assert format_names()[:4] == ["csv", "isaaclab-amp", "beyondmimic", "gmr"]
     assert {get_format(n).suffix for n in format_names()[:4]} == {".csv", ".npz", ".pkl"}
     assert not get_format("csv").uses_model and get_format("gmr").uses_model
-    assert exporters.export is export
+    assert retarget.exporters.export is export
 
 
 def test_unknown_format_is_an_option_error_listing_the_choices(traj, tmp_path):
@@ -58,7 +58,7 @@ def test_a_registered_format_is_a_choice(traj, tmp_path):
         assert "joint-count" in format_names()
         assert export(traj, tmp_path / "n.txt", "joint-count").path.read_text() == "29\n"
     finally:
-        from exporters import registry
+        from retarget.exporters import registry
 
         registry._REGISTRY.pop("joint-count")
 

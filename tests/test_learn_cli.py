@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from learn.cli import COMMANDS, main
-from learn.dmp import load_dmp
-from learn.sweep import parse_values
+from retarget.learn.cli import COMMANDS, main
+from retarget.learn.dmp import load_dmp
+from retarget.learn.sweep import parse_values
 from retarget.errors import OptionError
 from tests.conftest import DATA, converted, require
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learn.cost import (
+from retarget.learn.cost import (
     CostWeights,
     StabilityBarrier,
     acceleration_cost,
@@ -17,7 +17,7 @@ from learn.cost import (
     total,
     trajectory_similarity,
 )
-from learn.dtw import dtw_distance, dtw_distance_reference
+from retarget.learn.dtw import dtw_distance, dtw_distance_reference
 from retarget.errors import OptionError
 
 SQUARE = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])   # centre (0, 0), dist 1

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from learn.dmp import FORMULATIONS, IJSPEERT_2013, KULVICIUS_2012, dmp_from_dict, fit, formulation, load_dmp
+from retarget.learn.dmp import FORMULATIONS, IJSPEERT_2013, KULVICIUS_2012, dmp_from_dict, fit, formulation, load_dmp
 from retarget.errors import InputError, OptionError
 
 
@@ -126,7 +126,7 @@ def test_a_still_joint_gets_a_fixed_scale():
 
 def test_parameter_vector_round_trip_and_upper_body_size():
     from ik.robot import load_robot
-    from learn.reach import select_joints
+    from retarget.learn.reach import select_joints
 
     robot = load_robot("talos")
     names = select_joints(robot, "upper-body")

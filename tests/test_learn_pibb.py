@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learn.pibb import PibbOptions, batched, optimise, probabilities, sample, update
+from retarget.learn.pibb import PibbOptions, batched, optimise, probabilities, sample, update
 from retarget.errors import OptionError
 
 
@@ -102,7 +102,7 @@ def test_options_are_checked():
 
 
 def test_covariance_root_reproduces_the_covariance():
-    from learn.pibb import covariance_root
+    from retarget.learn.pibb import covariance_root
 
     rng = np.random.default_rng(3)
     a = rng.standard_normal((6, 6))

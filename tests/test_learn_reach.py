@@ -8,12 +8,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from learn.cost import CostWeights
-from learn.pibb import PibbOptions
-from learn.reach import EFFECTORS, ReachingTask, ReachOptions, effector_frame, learn_reach, select_joints
+from retarget.learn.cost import CostWeights
+from retarget.learn.pibb import PibbOptions
+from retarget.learn.reach import EFFECTORS, ReachingTask, ReachOptions, effector_frame, learn_reach, select_joints
 from retarget.errors import OptionError
 from stabiliser.support import signed_distance
-from stabiliser.zmp import trajectory_zmp
+from ik.dynamics import trajectory_zmp
 from tests.conftest import DATA, converted, require
 
 RAISE = DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh"

@@ -11,7 +11,7 @@ import ik.native
 from ik.balance import BalanceOptions, BalanceTracker, track
 from ik.robot import load_robot
 from retarget.errors import OptionError
-from stabiliser.zmp import trajectory_dynamics
+from ik.dynamics import trajectory_dynamics
 from tests.conftest import DATA, converted, require
 
 needs_native = pytest.mark.skipif(ik.native.balance_module() is None,

@@ -1,4 +1,4 @@
-"""physics.cli: ``retarget simulate`` arguments, output and exit codes (0 up, 1 fell, 2 usage error)."""
+"""retarget.physics.cli: ``retarget simulate`` arguments, output and exit codes (0 up, 1 fell, 2 usage error)."""
 
 import argparse
 import json
@@ -6,7 +6,7 @@ import json
 import pytest
 
 from ik.robot import load_robot
-from physics import cli, synthetic
+from retarget.physics import cli, synthetic
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
-"""physics.controller: the servo law realised by MuJoCo's affine actuator, and reference interpolation."""
+"""retarget.physics.controller: the servo law realised by MuJoCo's affine actuator, and reference interpolation."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from physics.controller import Reference, ServoGains, command, configure_actuators, servo_torque
+from retarget.physics.controller import Reference, ServoGains, command, configure_actuators, servo_torque
 
 PENDULUM = """
 <mujoco>

@@ -1,4 +1,4 @@
-"""physics.feedforward: inverse dynamics with the base wrench shared between the soles."""
+"""retarget.physics.feedforward: inverse dynamics with the base wrench shared between the soles."""
 
 import numpy as np
 import pinocchio as pin
@@ -6,8 +6,8 @@ import pytest
 
 import retarget
 from ik.robot import load_robot
-from physics import synthetic
-from physics.feedforward import feedforward, sole_constraints
+from retarget.physics import synthetic
+from retarget.physics.feedforward import feedforward, sole_constraints
 from stabiliser.zmp import GRAVITY
 
 

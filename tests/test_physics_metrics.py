@@ -1,9 +1,9 @@
-"""physics.metrics: fall, slip, centre of pressure, tracking and torque figures of a recorded run."""
+"""retarget.physics.metrics: fall, slip, centre of pressure, tracking and torque figures of a recorded run."""
 
 import numpy as np
 import pytest
 
-from physics import metrics
+from retarget.physics import metrics
 
 
 def test_fall_is_the_first_sample_any_condition_holds():

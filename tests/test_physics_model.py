@@ -1,4 +1,4 @@
-"""physics.model: the MuJoCo model built from the project's URDF and profile, or from a user's MJCF."""
+"""retarget.physics.model: the MuJoCo model built from the project's URDF and profile, or from a user's MJCF."""
 
 import mujoco
 import numpy as np
@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 
 from ik.robot import load_robot
-from physics.model import PhysicsOptions, check_soles, efforts_from_urdf, from_mjcf, from_urdf, sole_poses
+from retarget.physics.model import PhysicsOptions, check_soles, efforts_from_urdf, from_mjcf, from_urdf, sole_poses
 from retarget.errors import InputError, ProfileError
 from tests.conftest import DATA, require
 
@@ -32,7 +32,7 @@ def test_urdf_model_matches_pinocchio_mass_joints_and_limits(talos, talos_model)
     assert m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE  # floating base, not actuated
     assert not np.any(m.actuator_trnid[:, 0] == 0)
     # torque limits: the URDF's, except where the profile names a better source (TALOS: the full model)
-    from physics.model import efforts_from_urdf
+    from retarget.physics.model import efforts_from_urdf
 
     better = efforts_from_urdf(talos.profile.extra["effort_from"])
     expected = [better.get(n, e) for n, e in zip(talos.joint_names, talos.model.effortLimit[talos.idx_v], strict=True)]

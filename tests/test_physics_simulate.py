@@ -1,4 +1,4 @@
-"""physics.simulate: does the robot stay up in MuJoCo? Synthetic cases with a known answer and real clips.
+"""retarget.physics.simulate: does the robot stay up in MuJoCo? Synthetic cases with a known answer and real clips.
 
 * standing still (TALOS, G1) stays up without slipping;
 * tipping the body forward until the centre of mass is 0.3 m ahead (beyond the toes) falls;
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from ik.robot import load_robot
-from physics import synthetic
-from physics.model import PhysicsOptions, efforts_from_urdf
-from physics.simulate import SimulationOptions, build_model, simulate, simulate_recorded
+from retarget.physics import synthetic
+from retarget.physics.model import PhysicsOptions, efforts_from_urdf
+from retarget.physics.simulate import SimulationOptions, build_model, simulate, simulate_recorded
 from retarget.errors import ProfileError
 from retarget.trajectory import Trajectory
 from tests.conftest import DATA, converted, require
@@ -140,7 +140,7 @@ def test_wave_clips_stay_up_with_the_full_talos_torque_limits(talos_full_effort_
 
 def test_reduced_urdf_shoulder_limit_is_exceeded_by_the_wave(talos):
     """Why the TALOS profile takes its torque limits from the full model: the reduced URDF's 22.3 N m."""
-    from physics.model import from_urdf
+    from retarget.physics.model import from_urdf
 
     reduced = dict(zip(talos.joint_names, talos.model.effortLimit[talos.idx_v], strict=True))
     report = simulate(_clip("wave"), physics_model=from_urdf(talos, PhysicsOptions(effort_limits=reduced)))

@@ -1,11 +1,11 @@
-"""physics.synthetic: reference trajectories with a known answer (standing; leaning past the toes)."""
+"""retarget.physics.synthetic: reference trajectories with a known answer (standing; leaning past the toes)."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from ik.robot import load_robot
-from physics import synthetic
+from retarget.physics import synthetic
 from stabiliser.support import signed_distance
 
 

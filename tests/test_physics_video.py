@@ -1,4 +1,4 @@
-"""physics.video: ``retarget simulate --video`` renders offscreen and writes an MP4, or says in one line why not.
+"""retarget.physics.video: ``retarget simulate --video`` renders offscreen and writes an MP4, or says in one line why not.
 
 MuJoCo picks its OpenGL backend when first imported, so each case runs the command in a fresh
 process with ``MUJOCO_GL`` set. The rendering case needs EGL (Debian: libegl1, libegl-mesa0) and
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ik.robot import load_robot
-from physics import synthetic
+from retarget.physics import synthetic
 from tests.conftest import REPO
 
 
@@ -27,7 +27,7 @@ def _simulate(args, backend):
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["MUJOCO_GL"] = backend
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "physics.cli", *args], capture_output=True, text=True, env=env,
+    return subprocess.run([sys.executable, "-m", "retarget.physics.cli", *args], capture_output=True, text=True, env=env,
                           cwd=REPO, timeout=300)
 
 

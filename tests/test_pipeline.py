@@ -13,7 +13,7 @@ import pytest
 
 from ik.robot import load_robot
 from retarget.errors import OptionError
-from retarget.pipeline import STEPPING_MESSAGE, convert, map_motion
+from retarget.conversion import STEPPING_MESSAGE, convert, map_motion
 from stabiliser.support import signed_distance
 from tests.conftest import DATA, UPPER_BODY_CLIPS, converted, real_clips
 

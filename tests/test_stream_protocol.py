@@ -1,4 +1,4 @@
-"""stream.protocol: the JSON datagram format; fuzzed decoding never raises anything but ProtocolError."""
+"""retarget.stream.protocol: the JSON datagram format; fuzzed decoding never raises anything but ProtocolError."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stream.protocol import ProtocolError, decode_frame, encode_frame
+from retarget.stream.protocol import ProtocolError, decode_frame, encode_frame
 
 POSE = (np.array([0.0, 0.1, 1.0]), np.array([0.0, 0.0, 0.0, 2.0]), True)
 

@@ -1,4 +1,4 @@
-"""stream.session: frame-by-frame retargeting keeps the invariants and follows file conversion."""
+"""retarget.stream.session: frame-by-frame retargeting keeps the invariants and follows file conversion."""
 
 import numpy as np
 import pinocchio as pin
@@ -6,8 +6,8 @@ import pytest
 
 import retarget
 from stabiliser.support import signed_distance
-from stabiliser.zmp import trajectory_zmp
-from stream.session import StreamingRetargeter, TrackerFrame
+from ik.dynamics import trajectory_zmp
+from retarget.stream.session import StreamingRetargeter, TrackerFrame
 from tests.conftest import DATA, require
 
 CLIP = "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh"
@@ -92,7 +92,7 @@ def test_missing_segments_are_predicted():
 def test_quaternion_matrices_equal_scipy():
     from scipy.spatial.transform import Rotation
 
-    from stream.session import _quat_matrices
+    from retarget.stream.session import _quat_matrices
 
     q = np.random.default_rng(1).normal(size=(50, 4))
     assert np.abs(_quat_matrices(q) - Rotation.from_quat(q).as_matrix()).max() < 1e-15
@@ -103,7 +103,7 @@ def test_scalar_frame_mapping_equals_batch_decomposition():
     from scipy.spatial.transform import Rotation
 
     from retarget.mapping import decompose
-    from stream.session import StreamingRetargeter, TrackerFrame
+    from retarget.stream.session import StreamingRetargeter, TrackerFrame
 
     rng = np.random.default_rng(2)
     session = StreamingRetargeter("talos", fps=30.0)

@@ -1,4 +1,4 @@
-"""stream.udp: a replayed real clip through the UDP stream on loopback, end to end."""
+"""retarget.stream.udp: a replayed real clip through the UDP stream on loopback, end to end."""
 
 import json
 import socket
@@ -6,8 +6,8 @@ import threading
 
 import numpy as np
 
-from stream.session import StreamingRetargeter
-from stream.udp import parse_address, replay, serve
+from retarget.stream.session import StreamingRetargeter
+from retarget.stream.udp import parse_address, replay, serve
 from tests.conftest import DATA, require
 
 CLIP = DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh"

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from retarget.errors import InputError
-from retarget.trajectory import Trajectory, atomic_write, load_trajectory
+from retarget.files import atomic_write_bytes
+from retarget.trajectory import Trajectory, load_trajectory
 
 
 def sample_trajectory(n=20, j=4):
@@ -40,7 +41,7 @@ def test_npz_keys_are_the_documented_format(tmp_path):
 def test_failed_write_leaves_no_file(tmp_path):
     target = tmp_path / "out.npz"
     with pytest.raises(TypeError):
-        atomic_write(target, object())  # not bytes: the write fails part way
+        atomic_write_bytes(target, object())  # not bytes: the write fails part way
     assert not target.exists()
     assert list(tmp_path.iterdir()) == []
 

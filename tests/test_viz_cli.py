@@ -1,4 +1,4 @@
-"""viz.cli: `retarget preview` and `retarget report` as the command line runs them; bad input exits 2 with one line."""
+"""retarget.viz.cli: `retarget preview` and `retarget report` as the command line runs them; bad input exits 2 with one line."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def sample_npz(tmp_path_factory):
 
 
 def _run(argv):
-    from viz.cli import build_parser
+    from retarget.viz.cli import build_parser
 
     args = build_parser().parse_args([str(a) for a in argv])
     return args.run(args)
@@ -46,7 +46,7 @@ def test_report_command_without_source(sample_npz, tmp_path, capsys):
 
 
 def test_preview_html_command(sample_npz, tmp_path, capsys):
-    from viz.viewer import scene_commands
+    from retarget.viz.viewer import scene_commands
 
     out = tmp_path / "reach.html"
     assert _run(["preview", sample_npz, "--source", SAMPLE, "--html", out, "--loop", "-q"]) == 0
@@ -85,7 +85,7 @@ def test_wrong_source_robot_and_output(sample_npz, tmp_path, capsys):
 
 
 def test_library_raises_the_projects_input_error(sample_npz, tmp_path):
-    import viz
+    import retarget.viz
     from retarget.trajectory import load_trajectory
 
     with pytest.raises(InputError, match="no such file"):
@@ -98,7 +98,7 @@ def test_library_raises_the_projects_input_error(sample_npz, tmp_path):
 
 
 def test_help_texts():
-    from viz.cli import COMMANDS, build_parser
+    from retarget.viz.cli import COMMANDS, build_parser
 
     for name in COMMANDS:
         with pytest.raises(SystemExit) as exc:
@@ -113,7 +113,7 @@ def test_live_preview_serves_until_ctrl_c(sample_npz):
     import sys
     import urllib.request
 
-    proc = subprocess.Popen([sys.executable, "-m", "viz.cli", "preview", str(sample_npz), "--no-browser", "-q"],
+    proc = subprocess.Popen([sys.executable, "-m", "retarget.viz.cli", "preview", str(sample_npz), "--no-browser", "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         first = proc.stdout.readline().strip()

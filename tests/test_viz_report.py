@@ -1,4 +1,4 @@
-"""viz.report / viz.plots / viz.series: every file written, the JSON matches the trajectory, real images."""
+"""retarget.viz.report / viz.plots / viz.series: every file written, the JSON matches the trajectory, real images."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ WAVE = DATA / "mocap" / "bandai" / "dataset-2_wave-right-hand_normal_001.bvh"
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     """The report of the Bandai wave clip on TALOS, with the capture."""
-    from viz.report import write_report
+    from retarget.viz.report import write_report
 
     motion, traj = converted(require(WAVE), "talos")
     out = tmp_path_factory.mktemp("report")
@@ -68,7 +68,7 @@ def test_json_matches_the_trajectory_summary(report):
 
 
 def test_plots_are_real_images_of_their_size(report):
-    from viz.browser import read_png
+    from retarget.viz.browser import read_png
 
     _, rep = report
     for f in rep.files:
@@ -94,7 +94,7 @@ def test_markdown_shows_every_plot_and_the_figures(report):
 def test_inset_polygon_and_drift_series(report):
     from ik.robot import load_robot
     from stabiliser.support import signed_distance
-    from viz.series import inset_polygon, sole_drift
+    from retarget.viz.series import inset_polygon, sole_drift
 
     traj, _ = report
     polygon = np.asarray(traj.support_polygon)

@@ -1,4 +1,4 @@
-"""viz.scene / viz.skeleton / viz.meshes: what the preview draws, checked against the model and the capture."""
+"""retarget.viz.scene / viz.skeleton / viz.meshes: what the preview draws, checked against the model and the capture."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ SAMPLE = REPO / "data" / "samples" / "reach.bvh"
 @pytest.fixture(scope="module")
 def wave():
     """(motion, trajectory, scene) of the Bandai wave clip on TALOS, with the person."""
-    from viz.scene import build_scene
+    from retarget.viz.scene import build_scene
 
     motion, traj = converted(require(WAVE), "talos")
     return motion, traj, build_scene(traj, motion=motion)
@@ -24,7 +24,7 @@ def wave():
 
 def test_robot_poses_are_forward_kinematics(wave):
     from ik.robot import load_robot
-    from viz.meshes import robot_parts, visual_model
+    from retarget.viz.meshes import robot_parts, visual_model
 
     _, traj, scene = wave
     robot = load_robot("talos")
@@ -72,7 +72,7 @@ def test_markers_follow_the_trajectory(wave):
 
 def test_skeleton_stands_beside_the_robot_on_the_trajectory_clock(wave):
     from ik.robot import load_robot
-    from viz.skeleton import frame_map, leg_length
+    from retarget.viz.skeleton import frame_map, leg_length
 
     motion, traj, scene = wave
     sk = scene.skeleton
@@ -95,7 +95,7 @@ def test_skeleton_stands_beside_the_robot_on_the_trajectory_clock(wave):
     head = sk.positions[0, sk.segments.index("head"), 2]
     assert 0.75 * robot_top < head < 1.25 * robot_top
     # beside it: every body point SIDE_GAP to the right of every robot joint, whatever the arms do
-    from viz.scene import SIDE_GAP
+    from retarget.viz.scene import SIDE_GAP
 
     robot_y = np.concatenate([t.position[:, 1] for p, t in scene.tracks.items() if p.startswith("robot/")])
     assert sk.positions[:, :, 1].max() == pytest.approx(robot_y.min() - SIDE_GAP)
@@ -113,7 +113,7 @@ def test_camera_looks_at_the_scene_centre_from_the_front(wave):
 
 
 def test_key_frames_thin_fast_clips_and_keep_the_last():
-    from viz.scene import Scene
+    from retarget.viz.scene import Scene
 
     keys = Scene(fps=120.0, n_frames=1001).key_frames(30.0)
     assert keys[0] == 0 and keys[-1] == 1000 and np.all(np.diff(keys)[:-1] == 4)
@@ -122,7 +122,7 @@ def test_key_frames_thin_fast_clips_and_keep_the_last():
 
 def test_a_foreign_capture_is_refused(wave):
     import retarget
-    from viz.scene import build_scene
+    from retarget.viz.scene import build_scene
 
     _, traj, _ = wave
     with pytest.raises(InputError, match="not its source"):

@@ -1,4 +1,4 @@
-"""viz.viewer / viz.browser: the self-contained HTML animation, its rendering in headless Chromium, the live server."""
+"""retarget.viz.viewer / viz.browser: the self-contained HTML animation, its rendering in headless Chromium, the live server."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ WAVE = DATA / "mocap" / "bandai" / "dataset-2_wave-right-hand_normal_001.bvh"
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     """The wave clip on TALOS with the person, exported twice: as is, and with the robot hidden."""
-    from viz.scene import build_scene
-    from viz.viewer import export_html
+    from retarget.viz.scene import build_scene
+    from retarget.viz.viewer import export_html
 
     motion, traj = converted(require(WAVE), "talos")
     scene = build_scene(traj, motion=motion)
@@ -31,8 +31,8 @@ def exported(tmp_path_factory):
 
 def test_export_embeds_meshes_and_the_animation(exported):
     from ik.robot import load_robot
-    from viz.meshes import visual_model
-    from viz.viewer import external_references, scene_commands
+    from retarget.viz.meshes import visual_model
+    from retarget.viz.viewer import external_references, scene_commands
 
     traj, scene, html_path, _ = exported
     html = html_path.read_text()
@@ -68,7 +68,7 @@ def test_export_embeds_meshes_and_the_animation(exported):
 @pytest.fixture(scope="module")
 def shots(exported, tmp_path_factory):
     """Chromium screenshots: the robot at 0.3 s (lead-in) and 2.0 s (waving), and the robot-less scene at 2.0 s."""
-    from viz.browser import find_chromium, read_png, screenshot
+    from retarget.viz.browser import find_chromium, read_png, screenshot
 
     if find_chromium() is None:
         pytest.skip("chromium not installed (apt-get install chromium)")
@@ -79,7 +79,7 @@ def shots(exported, tmp_path_factory):
 
 
 def test_headless_chromium_draws_the_robot_offline(shots):
-    from viz.browser import changed_mask, colour_spread, coverage
+    from retarget.viz.browser import changed_mask, colour_spread, coverage
 
     late, empty = shots["late"], shots["empty"]
     assert late.shape == (768, 1024, 3)
@@ -92,7 +92,7 @@ def test_headless_chromium_draws_the_robot_offline(shots):
 
 
 def test_the_animation_plays(shots):
-    from viz.browser import changed_mask
+    from retarget.viz.browser import changed_mask
 
     # 0.3 s: standing in the lead-in, arms down; 2.0 s: the right hand up, waving. The poses differ visibly.
     moved = changed_mask(shots["late"], shots["early"]).mean()
@@ -104,7 +104,7 @@ def test_live_viewer_serves_the_scene():
     import umsgpack
     from tornado.websocket import websocket_connect
 
-    from viz import preview
+    from retarget.viz import preview
 
     _, traj = converted(require(WAVE), "talos")
     lines = []

@@ -5,13 +5,8 @@ import pinocchio as pin
 import pytest
 
 from ik.robot import load_robot
-from stabiliser.zmp import (
-    finite_difference_motion,
-    lipm_zmp,
-    multibody_zmp,
-    trajectory_zmp,
-    zmp_constraint,
-)
+from ik.dynamics import finite_difference_motion, trajectory_zmp
+from stabiliser.zmp import lipm_zmp, multibody_zmp, zmp_constraint
 
 
 @pytest.fixture(scope="module")

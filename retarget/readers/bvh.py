@@ -48,7 +48,8 @@ from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError
 from retarget.motion import HumanMotion
-from retarget.readers.common import RawCapture, atomic_write_text, check_fps, finish_motion
+from retarget.files import atomic_write_text
+from retarget.readers.common import RawCapture, check_fps, finish_motion
 from retarget.skeletons import resolve_skeleton
 
 POSITION_CHANNELS: dict[str, int] = {"Xposition": 0, "Yposition": 1, "Zposition": 2}

@@ -18,15 +18,13 @@ Memory: O(chunk) plus a few bytes a frame on disk (about 1.2 kB a frame of spool
 from __future__ import annotations
 
 import codecs
-import os
-import uuid
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 
 from retarget.errors import InputError, RetargetError
-from retarget.files import SpooledArray, spooled_median, spooled_percentile
+from retarget.files import AtomicFile, SpooledArray, spooled_median, spooled_percentile
 from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
 from retarget.readers import common
 from retarget.readers.bvh import (
@@ -44,7 +42,7 @@ from retarget.readers.bvh import (
 )
 from retarget.skeletons import resolve_skeleton
 
-#: Frames per chunk of :func:`open_bvh` (as :data:`retarget.pipeline.CHUNK_FRAMES`).
+#: Frames per chunk of :func:`open_bvh` (as :data:`retarget.conversion.options.CHUNK_FRAMES`).
 CHUNK_FRAMES = 8192
 _BLOCK = 1 << 20
 
@@ -444,19 +442,11 @@ def write_looped_bvh(source: str | Path, path: str | Path, times: int) -> Path:
     motion_line = next(i for i, line in enumerate(lines) if "MOTION" in _TOKEN.findall(line))
     body = [line for line in lines[motion_line + 1:] if line.strip()]
     frames = body[2:]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write("\n".join(lines[:motion_line]) + "\nMOTION\n")
-            fh.write(f"Frames: {len(frames) * int(times)}\n{body[1].strip()}\n")
-            forward = "\n".join(frames) + "\n"
-            backward = "\n".join(frames[::-1]) + "\n"
-            for i in range(int(times)):
-                fh.write(forward if i % 2 == 0 else backward)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    with AtomicFile(path) as out, out.open("w", encoding="utf-8", newline="\n") as fh:
+        fh.write("\n".join(lines[:motion_line]) + "\nMOTION\n")
+        fh.write(f"Frames: {len(frames) * int(times)}\n{body[1].strip()}\n")
+        forward = "\n".join(frames) + "\n"
+        backward = "\n".join(frames[::-1]) + "\n"
+        for i in range(int(times)):
+            fh.write(forward if i % 2 == 0 else backward)
+    return Path(path)

@@ -26,7 +26,7 @@ percentile of the head top above the lowest foot joint); ``n_frames``, ``fps``;
 ``heading_deg`` (the rotation about z that was removed); ``chirality_ok`` (``None`` without toes)
 and ``toes_ahead_m``; ``notes`` (a list of remarks) where there is something to say.
 
-Apart from the atomic-write helpers at the end, everything here is a pure function of arrays.
+Everything here is a pure function of arrays.
 """
 
 from __future__ import annotations
@@ -39,7 +39,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError, OptionError
-from retarget.files import atomic_write_bytes, atomic_write_text  # noqa: F401 (re-exported)
 from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
 
 #: Metres per unit of each length unit a capture may use.

@@ -63,14 +63,9 @@ from pathlib import Path
 import numpy as np
 
 from retarget.errors import InputError
+from retarget.files import atomic_write_bytes, atomic_write_text
 from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
-from retarget.readers.common import (
-    RawCapture,
-    atomic_write_bytes,
-    atomic_write_text,
-    check_fps,
-    finish_motion,
-)
+from retarget.readers.common import RawCapture, check_fps, finish_motion
 
 CSV_HEADER = "frame,time,segment,px,py,pz,qx,qy,qz,qw,valid"
 _COLUMNS = CSV_HEADER.split(",")

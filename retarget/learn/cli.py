@@ -1,0 +1,308 @@
+"""Command line of the learning stage: ``retarget dmp``, ``retarget learn reach``, ``retarget learn sweep``.
+
+Each command is a pair ``add_<name>_arguments(parser)`` / ``run_<name>(args) -> int`` (exit code);
+:data:`COMMANDS` lists them by their command words, for the ``retarget`` entry point to wire in.
+Errors a user can cause raise :class:`retarget.errors.RetargetError` subclasses (one-line messages).
+``python -m retarget.learn.cli ...`` runs them on their own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from retarget.errors import InputError, OptionError, RetargetError
+
+
+def _floats(text: str, n: int, what: str) -> np.ndarray:
+    parts = text.replace(",", " ").split()
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError:
+        raise OptionError(f"{what}: expected {n} numbers, got {text!r}") from None
+    if values.shape != (n,) or not np.all(np.isfinite(values)):
+        raise OptionError(f"{what}: expected {n} finite numbers, got {text!r}")
+    return values
+
+
+def _frames(text: str | None) -> tuple[int | None, int | None] | None:
+    if not text:
+        return None
+    start, sep, stop = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        return (int(start) if start.strip() else None, int(stop) if stop.strip() else None)
+    except ValueError:
+        raise OptionError(f"--frames: use START:STOP frame indices, got {text!r}") from None
+
+
+def _load_demo(path: str):
+    from ik.robot import load_robot
+    from retarget.trajectory import load_trajectory
+
+    demo = load_trajectory(path)
+    try:
+        robot = load_robot(demo.robot)
+    except RetargetError:
+        raise InputError(path, None, f"robot {demo.robot!r} of the trajectory is not a bundled robot") from None
+    return robot, demo
+
+
+# -- retarget dmp ----------------------------------------------------------------------------------------
+def add_dmp_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``retarget dmp TRAJ.npz --joints upper-body -o DMP.json``."""
+    p.add_argument("trajectory", help="trajectory file (NPZ or CSV) written by retarget convert")
+    p.add_argument("--joints", default="upper-body",
+                   help="joint set: upper-body (arms + head + torso), arms, torso, head, legs, all, groups joined "
+                        "by + (arms+torso), or joint names separated by commas (default upper-body)")
+    p.add_argument("-o", "--output", help="DMP JSON file (default: <trajectory stem>_dmp.json here)")
+    p.add_argument("--basis", type=int, default=20, help="Gaussian basis functions per joint (default 20)")
+    p.add_argument("--formulation", default="ijspeert2013",
+                   help="ijspeert2013 (default) or kulvicius2012 (the paper authors' variant: linear phase, "
+                        "delayed goal, sigmoid gate)")
+    p.add_argument("--fit", choices=("batch", "lwr"), default="batch", help="least-squares fit (default batch)")
+    p.add_argument("--frames", help="START:STOP window of the trajectory's frames")
+    p.add_argument("--json", action="store_true", help="print the fit figures as JSON")
+
+
+def run_dmp(args: argparse.Namespace) -> int:
+    from retarget.learn.dmp import fit
+    from retarget.learn.reach import select_joints
+
+    robot, demo = _load_demo(args.trajectory)
+    window = _frames(args.frames)
+    sl = slice(*window) if window else slice(None)
+    names = select_joints(robot, args.joints)
+    cols = robot.joints_of(names)
+    positions = demo.joint_positions[sl][:, cols]
+    times = np.arange(len(positions)) / demo.fps
+    dmp = fit(positions, times, names, n_basis=args.basis, form=args.formulation, method=args.fit)
+    reproduced = dmp.integrate(times).positions
+    err = np.abs(reproduced - positions)
+    figures = {"joints": len(names), "parameters": dmp.n_parameters, "basis": dmp.n_basis,
+               "formulation": dmp.formulation.name, "duration_s": dmp.tau,
+               "reproduction_rms_rad": float(np.sqrt(np.mean(err**2))), "reproduction_max_rad": float(err.max()),
+               "worst_joint": names[int(np.argmax(err.max(axis=0)))]}
+    out = Path(args.output) if args.output else Path(f"{Path(args.trajectory).stem}_dmp.json")
+    dmp.save(out, extra={"source": str(args.trajectory), "robot": robot.name, "frames": window, **figures})
+    if args.json:
+        print(json.dumps({"output": str(out), **figures}, indent=2))
+    else:
+        print(f"wrote       {out}")
+        print(f"DMPs        {figures['joints']} joints x ({dmp.n_basis} weights + goal) = {dmp.n_parameters} parameters, "
+              f"{dmp.formulation.name}, {dmp.tau:.2f} s")
+        print(f"fit         reproduction error rms {np.degrees(figures['reproduction_rms_rad']):.2f} deg, max "
+              f"{np.degrees(figures['reproduction_max_rad']):.2f} deg ({figures['worst_joint']})")
+    return 0
+
+
+# -- retarget learn reach --------------------------------------------------------------------------------
+def _add_task_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("demo", help="stabilised demonstration: a trajectory NPZ written by retarget convert")
+    p.add_argument("--effector", default="right_hand",
+                   help="right_hand (TALOS gripper_right_base_link), left_hand, right_wrist (arm_right_7_link), "
+                        "left_wrist, or a model frame name (default right_hand)")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"), help="goal position, world frame, m")
+    g.add_argument("--goal-offset", nargs=3, type=float, metavar=("DX", "DY", "DZ"),
+                   help="goal = the demonstration's final effector position + this offset, m")
+    p.add_argument("--goal-quat", nargs=4, type=float, metavar=("X", "Y", "Z", "W"),
+                   help="goal orientation quaternion (default: the demonstration's final effector orientation)")
+    p.add_argument("--weights", default="", help="cost weights, e.g. stab=20,pos=20,ori=4,traj=0,acc=0,limit=100 "
+                                                 "(those defaults for unnamed terms)")
+    p.add_argument("--updates", type=int, default=150, help="PI^BB updates (default 150)")
+    p.add_argument("--rollouts", type=int, default=30, help="rollouts per update (default 30)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--joints", default="upper-body", help="learnt joint set (default upper-body)")
+    p.add_argument("--rate", type=float, default=100.0, help="rollout sample rate, Hz (default 100)")
+    p.add_argument("--basis", type=int, default=20, help="basis functions per DMP (default 20)")
+    p.add_argument("--formulation", default="ijspeert2013", help="DMP formulation (ijspeert2013 or kulvicius2012)")
+    p.add_argument("--lower-body", choices=("balanced", "final", "initial", "demo"), default="balanced",
+                   help="base and legs: as the two-task IK balances the DMP reproduction (default), held at the "
+                        "demonstration's final or initial frame, or following the demonstration")
+    p.add_argument("--frames", help="START:STOP window of the demonstration's frames")
+    p.add_argument("--diagonal", action="store_true", help="adapt a diagonal covariance only")
+    p.add_argument("--no-warm-start", dest="warm_start", action="store_false",
+                   help="start from the demonstration's DMPs (the paper) instead of moving the effector joints' "
+                        "goals onto the new goal first")
+    p.add_argument("--exploration", nargs=2, type=float, metavar=("ARM", "OTHER"),
+                   help="initial exploration, rad: the effector's arm joints and the other joints")
+
+
+def _reach_options(args: argparse.Namespace):
+    from retarget.learn.cost import CostWeights
+    from retarget.learn.reach import ReachOptions
+
+    extra = {}
+    if args.exploration is not None:
+        if min(args.exploration) < 0:
+            raise OptionError("--exploration values must be >= 0")
+        extra["exploration_std"] = tuple(args.exploration)
+    if args.rate <= 0 or args.basis < 1:
+        raise OptionError("--rate must be > 0 and --basis >= 1")
+    return ReachOptions(effector=args.effector, joints=args.joints, weights=CostWeights.parse(args.weights),
+                        rate=args.rate, n_basis=args.basis, formulation=args.formulation,
+                        lower_body=args.lower_body, frames=_frames(args.frames), **extra)
+
+
+def _pibb_options(args: argparse.Namespace):
+    from retarget.learn.pibb import PibbOptions
+
+    if args.updates < 0 or args.rollouts < 2:
+        raise OptionError("--updates must be >= 0 and --rollouts >= 2")
+    return PibbOptions(n_updates=args.updates, n_samples=args.rollouts, diagonal=args.diagonal)
+
+
+def add_reach_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``retarget learn reach DEMO.npz --goal X Y Z ... -o OUTDIR``."""
+    _add_task_arguments(p)
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+
+
+def run_reach(args: argparse.Namespace) -> int:
+    from retarget.learn.plots import plot_learning, plot_motion
+    from retarget.learn.reach import ReachingTask, learn_reach
+    from retarget.files import atomic_write_bytes
+
+    robot, demo = _load_demo(args.demo)
+    options = _reach_options(args)
+    task = ReachingTask(robot, demo, args.goal, args.goal_quat, options, goal_offset=args.goal_offset)
+    out = Path(args.output)
+    stem = Path(args.demo).stem
+
+    def progress(u, history):
+        if not args.quiet and (u % 10 == 0 or u == args.updates):
+            i = history.mean_info[-1]
+            print(f"update {u:4d}  cost {i['cost']:.4f}  position {i['position_error_mm']:.2f} mm  orientation "
+                  f"{i['orientation_error_rad']:.4f} rad  ZMP from centre {i['zmp_centre_distance_mm']:.1f} mm, "
+                  f"margin {i['zmp_margin_min_mm']:.1f} mm", file=sys.stderr, flush=True)
+
+    result = learn_reach(task, _pibb_options(args), seed=args.seed, warm_start=args.warm_start, callback=progress)
+    traj_path = result.trajectory.save(out / f"{stem}_reach.npz")
+    dmp_path = result.learnt_dmp().save(out / f"{stem}_reach_dmp.json",
+                                        extra={"source": str(args.demo), "robot": robot.name,
+                                               **result.trajectory.metadata["learning"]})
+    curve = {"updates": len(result.history.mean_info) - 1, "mean": result.history.mean_info,
+             "sample_costs": result.history.sample_costs.tolist()}
+    atomic_write_bytes(out / "learning_curve.json", json.dumps(curve).encode())
+    plot_learning(result.history, out / "learning.png",
+                  title=f"{stem}: reach {task.effector}, weights {task.weights.as_dict()}")
+    initial_q, _ = task.configurations(task.initial_parameters())
+    paths = {"initial (demonstration DMP)": _effector_path(task, initial_q),
+             "learnt": _effector_path(task, result.trajectory.configurations())}
+    initial_zmp = task.evaluate(task.initial_parameters()).zmp[0]
+    plot_motion(task.barrier.polygon, task.barrier.centre, {"initial": initial_zmp, "learnt": result.trajectory.zmp},
+                paths, task.goal_position, out / "motion.png", title=f"{stem}: initial and learnt motion")
+    s = result.trajectory.metadata["summary"]
+    print(f"wrote       {traj_path}, {dmp_path.name}, learning.png, motion.png, learning_curve.json in {out}")
+    print(f"learning    {args.updates} updates x {args.rollouts} rollouts in {result.seconds:.1f} s, seed {args.seed}; "
+          f"within 5 mm / 0.02 rad from update {result.converged_update}")
+    print(f"reach       position error {s['position_error_mm']:.2f} mm, orientation error "
+          f"{s['orientation_error_rad']:.4f} rad ({task.effector})")
+    print(f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'}"
+          f" the support polygon on every frame); distance from centre mean {s['zmp_centre_distance_mean_mm']:.1f} mm")
+    print(f"limits      {s['position_limit_violations']} position and {s['velocity_limit_violations']} velocity violations")
+    return 0
+
+
+def _effector_path(task, configurations: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    model = task.model
+    data = model.createData()
+    fid = model.getFrameId(task.effector)
+    out = np.empty((len(configurations), 3))
+    for k, q in enumerate(configurations):
+        pin.framesForwardKinematics(model, data, q)
+        out[k] = data.oMf[fid].translation
+    return out
+
+
+# -- retarget learn sweep --------------------------------------------------------------------------------
+def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``retarget learn sweep DEMO.npz --goal ... --w-stab 0:60:5 [--jobs N] -o OUTDIR``."""
+    _add_task_arguments(p)
+    for term in ("stab", "pos", "ori", "traj", "acc"):
+        p.add_argument(f"--w-{term}", metavar="RANGE", help=f"values of w_{term}: START:STOP:STEP or a,b,c")
+    p.add_argument("--seeds", type=int, default=1, help="runs per grid point, seeds seed..seed+N-1 (default 1)")
+    p.add_argument("--tail", type=int, default=50, help="updates averaged per run (the last N, default 50)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPU count)")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from retarget.learn.plots import plot_sweep
+    from retarget.learn.sweep import make_runs, parse_values, table
+    from retarget.learn.sweep import run_sweep as sweep
+    from retarget.files import atomic_write_bytes
+
+    axes = {t: parse_values(getattr(args, f"w_{t}")) for t in ("stab", "pos", "ori", "traj", "acc")
+            if getattr(args, f"w_{t}") is not None}
+    if not axes:
+        raise OptionError("give at least one weight range to sweep, e.g. --w-stab 0:60:5")
+    if args.seeds < 1 or (args.jobs is not None and args.jobs < 1):
+        raise OptionError("--seeds and --jobs must be >= 1")
+    robot, _ = _load_demo(args.demo)
+    runs = make_runs(args.demo, robot.name, _reach_options(args), _pibb_options(args), axes,
+                     list(range(args.seed, args.seed + args.seeds)), goal_offset=args.goal_offset,
+                     goal_position=args.goal, goal_orientation=args.goal_quat, tail=args.tail,
+                     warm_start=args.warm_start)
+
+    def progress(done, count):
+        print(f"run {done}/{count} done", file=sys.stderr, flush=True)
+
+    rows = sweep(runs, args.jobs, progress)
+    out = Path(args.output)
+    swept = list(axes)
+    atomic_write_bytes(out / "sweep.json", json.dumps({"swept": swept, "runs": rows}, indent=1).encode())
+    atomic_write_bytes(out / "sweep.csv", table(rows, swept).encode())
+    for name in swept:
+        plot_sweep(rows, name, out / f"sweep_{name}.png", title=f"{Path(args.demo).stem}: sweep of w_{name}")
+    print(f"wrote       sweep.json, sweep.csv, {', '.join(f'sweep_{n}.png' for n in swept)} in {out}")
+    print(table(rows, swept), end="")
+    return 0
+
+
+#: command words -> (add_arguments, run)
+COMMANDS = {
+    "dmp": (add_dmp_arguments, run_dmp),
+    "learn reach": (add_reach_arguments, run_reach),
+    "learn sweep": (add_sweep_arguments, run_sweep),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A stand-alone parser with the three commands (``python -m retarget.learn.cli``)."""
+    parser = argparse.ArgumentParser(prog="retarget", description="Learning stage: DMPs and PI^BB reaching.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    p = sub.add_parser("dmp", help="encode a trajectory's joints as DMPs (JSON)")
+    add_dmp_arguments(p)
+    p.set_defaults(handler=run_dmp)
+    learn = sub.add_parser("learn", help="reinforcement learning from a stabilised demonstration")
+    lsub = learn.add_subparsers(dest="learn_command", metavar="TASK", required=True)
+    p = lsub.add_parser("reach", help="learn a balanced reach to a new goal (PI^BB)")
+    add_reach_arguments(p)
+    p.set_defaults(handler=run_reach)
+    p = lsub.add_parser("sweep", help="grid search over cost weights (parallel)")
+    add_sweep_arguments(p)
+    p.set_defaults(handler=run_sweep)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except RetargetError as exc:
+        print(f"retarget: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,297 @@
+"""Report figures (matplotlib, Agg; no pyplot state): one function per figure, each returns a Figure.
+
+Every figure has a fixed size in pixels (``figsize * DPI``), titles, and axis labels with units.
+Times are seconds on the trajectory's clock (t_k = k / fps); the lead-in (the blend from the
+standing posture into the first captured one) is shaded grey.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.ticker import MaxNLocator
+
+from retarget.files import atomic_write_bytes
+
+DPI = 100
+ZMP_COLOUR = "#d62728"
+COM_COLOUR = "#2ca02c"
+POLYGON_COLOUR = "#1f5fbf"
+HUMAN_COLOUR = "#6a3fb5"
+ROBOT_COLOUR = "#1f77b4"
+LEAD_IN_COLOUR = "#cccccc"
+
+
+def new_figure(width_px: int, height_px: int) -> Figure:
+    """A figure of exactly ``width_px`` x ``height_px`` pixels when saved at :data:`DPI`."""
+    return Figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI, layout="constrained")
+
+
+def save_png(fig: Figure, path: str | Path) -> Path:
+    """Render the figure to PNG (its own size, :data:`DPI`) and write it atomically."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    atomic_write_bytes(Path(path), buf.getvalue())
+    return Path(path)
+
+
+def _lead_in(ax, trajectory) -> None:
+    lead = int(trajectory.metadata.get("lead_in_frames", 0))
+    tail = int(trajectory.metadata.get("lead_out_frames", 0))
+    if lead > 0:
+        ax.axvspan(0.0, lead / trajectory.fps, color=LEAD_IN_COLOUR, alpha=0.5, lw=0, label="lead-in")
+    if tail > 0:
+        end = trajectory.n_frames / trajectory.fps
+        ax.axvspan(end - tail / trajectory.fps, end, color=LEAD_IN_COLOUR, alpha=0.5, lw=0)
+
+
+def _clip_name(trajectory) -> str:
+    source = trajectory.metadata.get("source")
+    return Path(str(source)).name if source else "trajectory"
+
+
+# -- balance ------------------------------------------------------------------------------------
+def zmp_polygon(trajectory, soles: dict[str, np.ndarray], centre: np.ndarray,
+                margin_polygon: np.ndarray | None = None, margin_m: float | None = None) -> Figure:
+    """Top view: the soles, the support polygon and its centre, the ZMP path and the CoM projection.
+
+    Args:
+        trajectory: the trajectory.
+        soles: side -> (4, 3) or (4, 2) sole corners, world, m.
+        centre: (2,) the polygon centre the balance controller aims at, m.
+        margin_polygon: (K, 2) the polygon shrunk by the solver's ZMP margin, drawn dotted.
+        margin_m: that margin, m (for the legend).
+    """
+    from stabiliser.support import signed_distance
+
+    fig = new_figure(800, 720)
+    ax = fig.add_subplot()
+    for i, (side, corners) in enumerate(sorted(soles.items())):
+        ax.add_patch(PolygonPatch(np.asarray(corners)[:, :2], closed=True, facecolor="#e6e6e6", edgecolor="#555555",
+                                  lw=1.2, label="soles" if i == 0 else None, zorder=1))
+        c = np.asarray(corners)[:, :2].mean(axis=0)
+        ax.annotate(f"{side} sole", c, ha="center", va="center", fontsize=9, color="#555555", zorder=2)
+    polygon = np.asarray(trajectory.support_polygon)
+    ax.add_patch(PolygonPatch(polygon, closed=True, fill=False, edgecolor=POLYGON_COLOUR, lw=2.0,
+                              label="support polygon", zorder=3))
+    if margin_polygon is not None:
+        label = f"{1e3 * margin_m:.0f} mm margin" if margin_m else "margin"
+        ax.add_patch(PolygonPatch(margin_polygon, closed=True, fill=False, edgecolor=POLYGON_COLOUR, lw=1.0,
+                                  ls=":", label=label, zorder=3))
+    com, zmp = trajectory.com[:, :2], trajectory.zmp
+    ax.plot(zmp[:, 0], zmp[:, 1], color=ZMP_COLOUR, lw=1.0, alpha=0.85, label="ZMP (multibody)", zorder=4)
+    ax.plot(com[:, 0], com[:, 1], color=COM_COLOUR, lw=2.2, label="CoM ground projection", zorder=5)
+    ax.plot(*zmp[0], "o", color=ZMP_COLOUR, ms=6, zorder=6, label="ZMP start")
+    ax.plot(*zmp[-1], "s", color=ZMP_COLOUR, ms=6, mfc="white", zorder=6, label="ZMP end")
+    ax.plot(*centre, "+", color="black", ms=14, mew=2, zorder=7, label="polygon centre")
+    margin = signed_distance(zmp, polygon)
+    k = int(np.argmin(margin))
+    ax.annotate(f"min margin {1e3 * margin[k]:.1f} mm\n(t = {k / trajectory.fps:.2f} s)", zmp[k],
+                xytext=(12, -28), textcoords="offset points", fontsize=9,
+                arrowprops={"arrowstyle": "->", "color": "#333333"}, zorder=8)
+    pts = np.vstack([polygon, zmp, com] + [np.asarray(c)[:, :2] for c in soles.values()])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.08 * max(hi - lo)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.set_xlabel("x, forward (m)")
+    ax.set_ylabel("y, left (m)")
+    fig.suptitle(f"ZMP in the support polygon ({trajectory.robot}, {_clip_name(trajectory)})")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    return fig
+
+
+def zmp_over_time(trajectory, centre: np.ndarray) -> Figure:
+    """ZMP and CoM projection, x and y against time, with the support polygon's extent shaded."""
+    fig = new_figure(1000, 620)
+    axes = fig.subplots(2, 1, sharex=True)
+    t = trajectory.times
+    polygon = np.asarray(trajectory.support_polygon)
+    for i, (ax, axis) in enumerate(zip(axes, ("x", "y"), strict=True)):
+        _lead_in(ax, trajectory)
+        lo, hi = polygon[:, i].min(), polygon[:, i].max()
+        ax.axhspan(lo, hi, color=POLYGON_COLOUR, alpha=0.08, lw=0, label="support polygon bounds")
+        ax.axhline(lo, color=POLYGON_COLOUR, lw=1.0)
+        ax.axhline(hi, color=POLYGON_COLOUR, lw=1.0)
+        ax.axhline(centre[i], color="black", lw=0.8, ls="--", label="polygon centre")
+        ax.plot(t, trajectory.com[:, i], color=COM_COLOUR, lw=1.4, label="CoM projection")
+        ax.plot(t, trajectory.zmp[:, i], color=ZMP_COLOUR, lw=1.2, label="ZMP")
+        span = hi - lo
+        ax.set_ylim(lo - 0.15 * span, hi + 0.15 * span)
+        ax.set_ylabel(f"{axis} (m)")
+        ax.grid(True, lw=0.4, alpha=0.5)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    axes[-1].set_xlabel("time (s)")
+    axes[-1].set_xlim(0.0, trajectory.n_frames / trajectory.fps)
+    fig.suptitle(f"ZMP and CoM projection against the support polygon bounds ({trajectory.robot}, "
+                 f"{_clip_name(trajectory)})")
+    return fig
+
+
+def com_over_time(trajectory) -> Figure:
+    """CoM position x, y, z against time (world, m)."""
+    fig = new_figure(1000, 680)
+    axes = fig.subplots(3, 1, sharex=True)
+    t = trajectory.times
+    for i, (ax, axis) in enumerate(zip(axes, ("x", "y", "z"), strict=True)):
+        _lead_in(ax, trajectory)
+        ax.plot(t, trajectory.com[:, i], color=COM_COLOUR, lw=1.4, label="CoM")
+        ax.set_ylabel(f"{axis} (m)")
+        ax.grid(True, lw=0.4, alpha=0.5)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    axes[-1].set_xlabel("time (s)")
+    axes[-1].set_xlim(0.0, trajectory.n_frames / trajectory.fps)
+    fig.suptitle(f"Centre of mass, world frame ({trajectory.robot}, {_clip_name(trajectory)})")
+    return fig
+
+
+# -- joints ---------------------------------------------------------------------------------------
+def joint_group(trajectory, group: str, indices: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                columns: int = 4) -> Figure:
+    """Small multiples: each joint of a group against time (deg), the range beyond its limits shaded.
+
+    Args:
+        indices: (G,) joint indices into ``trajectory.joint_names``.
+        lower, upper: (J,) position limits of every joint, rad.
+    """
+    n = len(indices)
+    cols = min(columns, n)
+    rows = int(np.ceil(n / cols))
+    fig = new_figure(max(300 * cols, 800), 190 * rows + 80)
+    axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, squeeze=False)).ravel()
+    t = trajectory.times
+    for ax, j in zip(axes, indices, strict=False):  # spare axes stay empty
+        q = np.degrees(trajectory.joint_positions[:, j])
+        lo, hi = np.degrees(lower[j]), np.degrees(upper[j])
+        finite = np.isfinite(lo) and np.isfinite(hi) and hi - lo < 1e4
+        if finite:
+            span = hi - lo
+            y0, y1 = lo - 0.12 * span, hi + 0.12 * span
+            ax.axhspan(y0, lo, color="#d62728", alpha=0.15, lw=0)
+            ax.axhspan(hi, y1, color="#d62728", alpha=0.15, lw=0)
+            ax.axhline(lo, color="#d62728", lw=0.8)
+            ax.axhline(hi, color="#d62728", lw=0.8)
+            ax.set_ylim(y0, y1)
+        _lead_in(ax, trajectory)
+        ax.plot(t, q, color=ROBOT_COLOUR, lw=1.2)
+        ax.set_title(trajectory.joint_names[j], fontsize=9)
+        ax.tick_params(labelsize=8)
+        ax.grid(True, lw=0.3, alpha=0.5)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    for r in range(rows):
+        axes[r * cols].set_ylabel("angle (deg)", fontsize=9)
+    for ax in axes[max(0, n - cols):n]:
+        ax.set_xlabel("time (s)", fontsize=9)
+        ax.tick_params(labelbottom=True)
+    fig.suptitle(f"Joint positions, {group} ({trajectory.robot}, {_clip_name(trajectory)})\n"
+                 "beyond the position limits shaded red, lead-in grey", fontsize=11)
+    return fig
+
+
+def velocity_usage(trajectory, usage: np.ndarray, limiter_fraction: float | None = None) -> Figure:
+    """Joint speed as a fraction of the URDF velocity limit: over time (heat map) and the peak per joint.
+
+    Args:
+        usage: (N, J) |velocity| / limit.
+        limiter_fraction: the retargeter's speed limit (fraction), drawn on the bar chart.
+    """
+    names = list(trajectory.joint_names)
+    j = len(names)
+    fig = new_figure(1200, max(520, 16 * j + 160))
+    grid = fig.add_gridspec(1, 2, width_ratios=(3, 1))
+    heat = fig.add_subplot(grid[0, 0])
+    bars = fig.add_subplot(grid[0, 1], sharey=heat)
+    t = trajectory.times
+    image = heat.imshow(np.nan_to_num(usage.T), aspect="auto", origin="upper", cmap="magma", vmin=0.0, vmax=1.0,
+                        extent=(t[0], t[-1] + 1 / trajectory.fps, j - 0.5, -0.5), interpolation="nearest")
+    heat.set_yticks(range(j), names, fontsize=7)
+    heat.set_xlabel("time (s)")
+    heat.set_title("|joint velocity| / velocity limit")
+    fig.colorbar(image, ax=heat, label="fraction of the limit", pad=0.01)
+    peak = np.nan_to_num(np.nanmax(usage, axis=0)) if len(usage) else np.zeros(j)
+    colours = [ZMP_COLOUR if p > 1.0 + 1e-9 else ROBOT_COLOUR for p in peak]
+    bars.barh(range(j), peak, color=colours, height=0.7)
+    bars.axvline(1.0, color="#d62728", lw=1.2, label="URDF limit")
+    if limiter_fraction:
+        bars.axvline(limiter_fraction, color="#555555", lw=1.0, ls="--", label=f"limiter ({limiter_fraction:g})")
+    bars.set_xlim(0.0, max(1.1, float(peak.max()) * 1.05 if j else 1.1))
+    bars.set_xlabel("peak fraction of the limit")
+    bars.set_title("peak per joint")
+    bars.tick_params(labelleft=False)
+    bars.legend(loc="lower right", fontsize=8)
+    bars.grid(True, axis="x", lw=0.4, alpha=0.5)
+    fig.suptitle(f"Velocity usage ({trajectory.robot}, {_clip_name(trajectory)})")
+    return fig
+
+
+def foot_drift(trajectory, drift: dict[str, dict[str, np.ndarray]]) -> Figure:
+    """Sole position (mm) and orientation (deg) drift from the first frame, against time."""
+    fig = new_figure(1000, 560)
+    axes = fig.subplots(2, 1, sharex=True)
+    t = trajectory.times
+    styles = {"left": {"color": "#1f77b4"}, "right": {"color": "#ff7f0e", "ls": "--"}}
+    rows = (("position_mm", "position drift (mm)"), ("rotation_deg", "rotation drift (deg)"))
+    for ax, (key, label) in zip(axes, rows, strict=True):
+        _lead_in(ax, trajectory)
+        for side, series in sorted(drift.items()):
+            ax.plot(t, series[key], lw=1.4, label=f"{side} sole (max {series[key].max():.3g})", **styles.get(side, {}))
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.4, alpha=0.5)
+        ax.legend(loc="upper left", fontsize=9)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+    axes[-1].set_xlabel("time (s)")
+    axes[-1].set_xlim(0.0, trajectory.n_frames / trajectory.fps)
+    fig.suptitle(f"Foot drift from the first frame ({trajectory.robot}, {_clip_name(trajectory)})")
+    return fig
+
+
+# -- imitation ------------------------------------------------------------------------------------
+def _break_wraps(values: np.ndarray) -> np.ndarray:
+    """The series with a gap (NaN) where it jumps by more than 180 deg (an azimuth wrapping round)."""
+    out = np.asarray(values, dtype=float).copy()
+    jump = np.abs(np.diff(out)) > 180.0
+    out[1:][jump] = np.nan
+    return out
+
+
+def fidelity(trajectory, series: dict, columns: int = 2) -> Figure:
+    """Each posture descriptor over time, person against robot (deg), with the mean error."""
+    names = list(series)
+    n = max(1, len(names))
+    cols = min(columns, n)
+    rows = int(np.ceil(n / cols))
+    fig = new_figure(600 * cols, 200 * rows + 70)
+    axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, squeeze=False)).ravel()
+    for ax, name in zip(axes, names, strict=False):  # spare axes stay empty
+        s = series[name]
+        _lead_in(ax, trajectory)
+        ax.plot(s.time, _break_wraps(s.human), color=HUMAN_COLOUR, lw=1.4, label="person")
+        ax.plot(s.time, _break_wraps(s.robot), color=ROBOT_COLOUR, lw=1.4, ls="--", label="robot")
+        err = s.error()
+        if np.isfinite(err).any():
+            ax.set_title(f"{name.replace('_', ' ')}: mean error {float(np.nanmean(err)):.1f} deg", fontsize=10)
+        else:
+            ax.set_title(f"{name.replace('_', ' ')}: not compared", fontsize=10)
+            ax.text(0.5, 0.5, "undefined on every frame (arm elevation below 30 deg)", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=9, color="#555555")
+        ax.set_ylabel("deg", fontsize=9)
+        ax.tick_params(labelsize=8)
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.set_xlim(0.0, trajectory.n_frames / trajectory.fps)
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[max(0, len(names) - cols):len(names)]:
+        ax.set_xlabel("time (s)", fontsize=9)
+        ax.tick_params(labelbottom=True)
+    if names:
+        axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(f"Imitation fidelity per descriptor, person vs {trajectory.robot} ({_clip_name(trajectory)})")
+    return fig
