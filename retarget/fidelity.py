@@ -22,6 +22,7 @@ Errors are absolute differences; per descriptor the mean and 95th percentile, an
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from retarget.rotations import unit
 
@@ -129,8 +130,6 @@ def human_landmarks(motion) -> dict[str, np.ndarray]:
 
 def robot_landmarks(robot, configurations: np.ndarray) -> dict[str, np.ndarray]:
     """Landmark positions (N, 3) of a robot trajectory of configurations (N, nq)."""
-    import pinocchio as pin
-
     model = robot.model
     ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
     placed = joint_placements(model, configurations, list(ids.values()))

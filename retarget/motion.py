@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from retarget.errors import InputError
 
@@ -189,8 +189,6 @@ def resample(motion: HumanMotion, fps: float) -> HumanMotion:
     A resampled frame is valid where both source frames around it are. The clip keeps its duration
     (the last output frame is at or before the last source frame).
     """
-    from scipy.spatial.transform import Slerp
-
     if not np.isfinite(fps) or fps <= 0:
         raise InputError(motion.source, None, f"resampling rate must be positive, got {fps}")
     if abs(fps - motion.fps) < 1e-9 * fps or motion.n_frames < 2:

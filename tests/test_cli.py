@@ -4,9 +4,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from retarget.cli import main
+from retarget.cli.main import main
 from tests.conftest import DATA, REPO, real_clips
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"
@@ -128,7 +129,11 @@ def test_sample_clip_is_made_by_the_project(tmp_path):
     out = tmp_path / "reach.bvh"
     subprocess.run([sys.executable, str(REPO / "examples" / "make_sample.py"), str(out)], check=True,
                    capture_output=True)
-    assert out.read_text() == SAMPLE.read_text()
+    made, bundled = out.read_text().split("MOTION"), SAMPLE.read_text().split("MOTION")
+    assert made[0] == bundled[0]                                     # the hierarchy, character for character
+    # the frames to the last printed digit: the BLAS a machine has can turn a -0 into 4e-19
+    values = [np.array(part.split("Frame Time:")[1].split(), dtype=float) for part in (made[1], bundled[1])]
+    assert np.allclose(values[0], values[1], rtol=1e-6, atol=1e-12)
 
 
 def test_batch_conversion_reports_failures_and_continues(tmp_path):

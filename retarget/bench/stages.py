@@ -24,6 +24,11 @@ second are not.
 from __future__ import annotations
 
 import resource
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,7 +36,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ik.balance import BalanceOptions, track
+from ik.native import balance_module
+from ik.robot import load_robot
+from retarget.conversion import ConvertOptions, convert, map_motion
+from retarget.conversion.timeline import smoothstep
+from retarget.limiter import JointLimits, limit
 from retarget.motion import HumanMotion
+from retarget.readers import load_motion
+from retarget.smoothing import smooth_offline
+from retarget.stream.session import StreamingRetargeter
+from retarget.stream.udp import serve
 
 
 @dataclass
@@ -91,14 +106,6 @@ def loop_motion(motion: HumanMotion, times: int) -> HumanMotion:
 
 def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.0) -> dict[str, float]:
     """Receive-to-send latency of the UDP stream on loopback, replaying ``clip`` at ``rate`` x real time."""
-    import socket
-    import subprocess
-    import sys
-    import threading
-
-    from retarget.stream.session import StreamingRetargeter
-    from retarget.stream.udp import serve
-
     def free_port() -> int:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
             probe.bind(("127.0.0.1", 0))
@@ -117,7 +124,7 @@ def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.
     # the tracker replays from its own process, as a real one would: a replay thread here would share
     # the interpreter lock with the server and add its own work to the measured latency
     code = (f"from retarget.stream.udp import replay; replay({str(clip)!r}, 'udp://127.0.0.1:{rx}', rate={float(rate)!r})")
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=str(Path(__file__).resolve().parents[1]))
+    subprocess.run([sys.executable, "-c", code], check=True)
     server.join(60)
     sink.close()
     return out["report"].summary()
@@ -126,18 +133,8 @@ def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.
 def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, scaling: bool = True,
                   out_dir: str | Path | None = None, stream: bool = True) -> BenchResult:
     """Time every stage on one clip; see the module docstring."""
-    import tempfile
-
-    import retarget
-    from ik.balance import BalanceOptions, track
-    from ik.robot import load_robot
-    from retarget.limiter import JointLimits, limit
-    from retarget.conversion import ConvertOptions, convert, map_motion
-    from retarget.conversion.timeline import smoothstep
-    from retarget.smoothing import smooth_offline
-
     robot = load_robot(robot_name)
-    t_read, motion = _best(lambda: retarget.load_motion(clip), repeat)
+    t_read, motion = _best(lambda: load_motion(clip), repeat)
     opts = ConvertOptions()
     t_map, targets = _best(lambda: map_motion(motion, robot, opts.calibration), repeat)
     t_smooth, smoothed = _best(lambda: smooth_offline(targets.angles, motion.fps, targets.valid), repeat)
@@ -152,8 +149,6 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
 
     t_limit, limited = _best(limiting, repeat)
     result = BenchResult(str(clip), robot_name, int(limited.positions.shape[0]))
-    from ik.native import balance_module
-
     native = balance_module()
     result.engine = "native" if native is not None else "python"
     balanced = None

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ik.dynamics import finite_difference_motion
+
 
 @dataclass(frozen=True)
 class BodyStates:
@@ -64,8 +66,6 @@ def body_states(model: pin.Model, configurations: np.ndarray, fps: float | None 
     rotations = np.empty((n, b, 3, 3))
     want_velocity = fps is not None
     if want_velocity:
-        from ik.dynamics import finite_difference_motion
-
         v, _ = finite_difference_motion(model, qs, fps)
         linear = np.empty((n, b, 3))
         angular = np.empty((n, b, 3))

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from retarget.errors import RetargetError
+from retarget.exporters.registry import export_file, formats, get_format
 
 EXIT_USAGE = 2
 HELP = "export a trajectory for a learning or playback stack"
@@ -23,8 +24,6 @@ DESCRIPTION = ("Write a trajectory (NPZ or CSV from `retarget convert`) in anoth
 
 
 def _format_help() -> str:
-    from retarget.exporters.registry import formats
-
     lines = "; ".join(f"{f.name}: {f.summary}" for f in formats().values())
     return f"output format, one of: {', '.join(formats())} ({lines})"
 
@@ -47,8 +46,6 @@ def default_output(trajectory: str | Path, format_name: str, suffix: str) -> Pat
 
 def run(args: argparse.Namespace) -> int:
     """Export as ``args`` says; print a summary. Returns 0, or 2 after a one-line error on stderr."""
-    from retarget.exporters.registry import export_file, get_format
-
     try:
         fmt = get_format(args.format)
         out = Path(args.output) if args.output else default_output(args.trajectory, fmt.name, fmt.suffix)

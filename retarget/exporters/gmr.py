@@ -27,7 +27,7 @@ import pickle
 
 import numpy as np
 
-from retarget.exporters.bodies import body_states, in_root_frame
+from retarget.exporters.bodies import body_frame_ids, body_states, in_root_frame
 from retarget.exporters.model import ExportModel, configurations, joint_order
 from retarget.exporters.quaternions import matrix_from_xyzw
 from retarget.exporters.registry import Format
@@ -72,8 +72,6 @@ def encode(traj: Trajectory, model: ExportModel) -> bytes:
 
 
 def _notes(traj: Trajectory, model: ExportModel) -> list[str]:
-    from retarget.exporters.bodies import body_frame_ids
-
     return [f"bodies      {len(body_frame_ids(model.model))} links, positions in the root frame; root_rot x,y,z,w"]
 
 

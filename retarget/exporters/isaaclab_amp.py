@@ -30,7 +30,7 @@ import io
 
 import numpy as np
 
-from retarget.exporters.bodies import body_states
+from retarget.exporters.bodies import body_frame_ids, body_states
 from retarget.exporters.model import ExportModel, configurations, joint_order
 from retarget.exporters.quaternions import continuous, xyzw_from_matrix, xyzw_to_wxyz
 from retarget.exporters.registry import Format
@@ -66,8 +66,6 @@ def encode(traj: Trajectory, model: ExportModel) -> bytes:
 
 
 def _notes(traj: Trajectory, model: ExportModel) -> list[str]:
-    from retarget.exporters.bodies import body_frame_ids
-
     return [f"bodies      {len(body_frame_ids(model.model))} links, world frame; rotations w,x,y,z; "
             "velocities: Pinocchio LOCAL_WORLD_ALIGNED at finite-difference v"]
 

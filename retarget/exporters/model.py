@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ik.robot import load_robot
 from retarget.errors import InputError, OptionError, ProfileError
 from retarget.trajectory import Trajectory
 
@@ -59,8 +60,6 @@ def _from_pinocchio(name: str, model: pin.Model, urdf: Path) -> ExportModel:
 
 @lru_cache(maxsize=8)
 def _bundled(name: str) -> ExportModel:
-    from ik.robot import load_robot
-
     robot = load_robot(name)
     return _from_pinocchio(robot.name, robot.model, robot.profile.urdf)
 
@@ -85,8 +84,6 @@ def resolve_model(traj: Trajectory, robot: str | None = None, urdf: str | Path |
         OptionError: neither the options nor the trajectory name a robot.
     """
     if profile is not None:
-        from ik.robot import load_robot
-
         r = load_robot(profile=profile, urdf=urdf)
         return _from_pinocchio(robot or r.name, r.model, r.profile.urdf)
     if urdf is not None:

@@ -13,6 +13,7 @@ from importlib import import_module
 from pathlib import Path
 
 from retarget.errors import OptionError
+from retarget.exporters.model import check_trajectory, joint_order, resolve_model
 from retarget.files import atomic_write_bytes
 from retarget.trajectory import Trajectory, load_trajectory
 
@@ -111,8 +112,6 @@ def export(traj: Trajectory, path: str | Path, format: str, *, robot: str | None
         InputError: the trajectory cannot be exported (non-finite, joints that do not match the robot).
         ProfileError: unknown robot or unusable URDF.
     """
-    from retarget.exporters.model import check_trajectory, joint_order, resolve_model
-
     fmt = get_format(format)
     check_trajectory(traj, source)
     model = None

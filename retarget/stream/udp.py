@@ -15,6 +15,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from retarget.errors import OptionError
+from retarget.readers import load_motion
 from retarget.stream.protocol import MAX_DATAGRAM, ProtocolError, decode_frame, encode_command, encode_frame
 from retarget.stream.session import StreamingRetargeter
 
@@ -100,11 +101,9 @@ def replay(path: str, to: str, rate: float = 1.0, **overrides) -> int:
 
     Returns the number of datagrams sent.
     """
-    import retarget
-
     if rate < 0:
         raise OptionError(f"rate must be >= 0, got {rate}")
-    motion = retarget.load_motion(path, **overrides)
+    motion = load_motion(path, **overrides)
     host, port = parse_address(to)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     start = time.perf_counter()

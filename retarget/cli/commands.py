@@ -1,0 +1,97 @@
+"""The commands of ``retarget`` other than convert, and the later stages' commands, run lazily.
+
+The later stages (export, preview, report, dmp, learn, simulate) import their heavy dependencies
+(meshcat, matplotlib, MuJoCo) only when their command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import retarget.exporters.cli
+import retarget.learn.cli
+import retarget.physics.cli
+import retarget.viz.cli
+from ik.models import bundled_robots
+from ik.robot import load_robot
+from retarget.bench.stages import format_table, run_benchmark
+from retarget.cli.convert import overrides
+from retarget.errors import RetargetError
+from retarget.inspection import describe, format_description
+from retarget.readers import load_motion
+from retarget.samples import sample_path
+from retarget.stream.session import StreamingRetargeter
+from retarget.stream.udp import parse_address, replay, serve
+
+__all__ = ["cmd_bench", "cmd_inspect", "cmd_replay", "cmd_robots", "cmd_stream", "later_stage"]
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """``retarget inspect``: describe a capture file."""
+    motion = load_motion(args.file, **overrides(args))
+    report = describe(motion)
+    if args.json:
+        print(json.dumps(report, indent=2, default=str))
+    else:
+        print(format_description(report))
+    return 0
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    """``retarget robots``: the bundled robot profiles."""
+    for name in bundled_robots():
+        robot = load_robot(name)
+        print(f"{name}: {robot.n_joints} actuated joints, URDF {robot.profile.urdf.name}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``retarget bench``: every stage timed against the kinematic floor."""
+    clip = args.clip or str(sample_path("reach.bvh"))
+    if args.repeat < 1:
+        raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
+    result = run_benchmark(clip, args.robot, repeat=args.repeat, scaling=args.scaling, stream=args.stream)
+    print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
+    return 0
+
+
+def cmd_stream(args: argparse.Namespace) -> int:
+    """``retarget stream``: a live tracker stream in, robot commands out (UDP)."""
+    parse_address(args.listen)
+    parse_address(args.send)
+    session = StreamingRetargeter(args.robot, fps=args.fps, lead_in=args.lead_in, solver=args.solver)
+    print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr)
+    report = serve(session, args.listen, args.send, max_frames=args.max_frames, idle_timeout=args.idle_timeout)
+    summary = report.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{summary['frames']} frames; {summary['malformed']} malformed, {summary['out_of_order']} out of order, "
+              f"{summary['gap_frames']} predicted for gaps; latency p50 {summary['latency_p50_ms']:.2f} ms, "
+              f"p99 {summary['latency_p99_ms']:.2f} ms")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``retarget replay``: send a capture file as a live tracker would."""
+    sent = replay(args.file, args.to, rate=args.rate, **overrides(args))
+    print(f"sent {sent} frames to {args.to}", file=sys.stderr)
+    return 0
+
+
+def later_stage(command: str):
+    """The runner of a later stage's command (``preview``, ``report``, ``dmp``, ``learn``,
+    ``simulate``, ``export``)."""
+    if command in retarget.viz.cli.COMMANDS:
+        return retarget.viz.cli.COMMANDS[command][3]
+    if command == "dmp":
+        return retarget.learn.cli.COMMANDS["dmp"][1]
+    if command == "learn":
+        return lambda args: retarget.learn.cli.COMMANDS[f"learn {args.learn_command}"][1](args)
+    if command == "simulate":
+        return retarget.physics.cli.run
+    if command == "export":
+        return retarget.exporters.cli.run
+    raise KeyError(command)

@@ -1,0 +1,162 @@
+"""The ``retarget`` argument parser: one function per command adds its arguments.
+
+Only argument parsing; :mod:`retarget.cli` runs the commands. The later stages' commands (export,
+preview, report, dmp, learn, simulate) add their own arguments (their ``cli`` modules).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import retarget.exporters.cli
+import retarget.learn.cli
+import retarget.physics.cli
+import retarget.viz.cli
+from retarget.cli.arguments import non_negative_float, positive_float
+from retarget.version import __version__
+
+__all__ = ["build_parser"]
+
+
+def calibration_frame(text: str) -> str | int:
+    """``--calibration``: auto, first, tpose or a frame index >= 0."""
+    if text in ("auto", "first", "tpose"):
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"use auto, first, tpose or a frame index, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"frame index must be >= 0, got {text}")
+    return value
+
+
+def add_input_options(p: argparse.ArgumentParser) -> None:
+    """The reader overrides every command that reads a capture file takes."""
+    g = p.add_argument_group("input overrides (guessed when omitted)")
+    g.add_argument("--unit", help="length unit of the file: m, cm, mm, inch, cmu, or metres per unit")
+    g.add_argument("--up", choices=("y", "z"), help="up axis of the file")
+    g.add_argument("--mapping", metavar="FILE", help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
+    g.add_argument("--convention", help="force a naming convention (cmu, bandai, mixamo, lafan1, xsens)")
+    g.add_argument("--fps", type=positive_float, help="frame rate, for files without timing")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every ``retarget`` command."""
+    parser = argparse.ArgumentParser(
+        prog="retarget",
+        description="Human motion capture -> balanced, limit-safe humanoid joint trajectories.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    add_inspect(sub)
+    add_convert(sub)
+    sub.add_parser("robots", help="list the bundled robots", description="List the bundled robot profiles.")
+    add_later_stages(sub)
+    add_bench(sub)
+    add_stream(sub)
+    add_replay(sub)
+    return parser
+
+
+def add_inspect(sub) -> None:
+    p = sub.add_parser("inspect", help="describe a capture file", description="Describe a capture file: "
+                       "format, fps, frames, skeleton convention and segment mapping, unit and up axis, "
+                       "the person's height, whether the feet stay planted, missing data.")
+    p.add_argument("file", help="BVH, MVNX, Kinect v2 CSV, or segment-pose CSV/NPZ")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_input_options(p)
+
+
+def add_convert(sub) -> None:
+    p = sub.add_parser("convert", help="convert a capture file into a robot trajectory",
+                       description="Retarget, smooth, limit and balance a capture file for a robot; "
+                       "writes the trajectory (NPZ or CSV) and prints a summary.")
+    p.add_argument("input", help="capture file, or a folder or glob pattern of them (batch: -o is a folder)")
+    p.add_argument("--robot", default="talos", help="bundled robot: talos (default) or g1")
+    p.add_argument("--urdf", help="any other robot: its URDF (with --profile)")
+    p.add_argument("--profile", help="robot profile YAML (see data/robots/*.yaml)")
+    p.add_argument("-o", "--output", help="output file (default: <input stem>_<robot>.npz here); batch: output folder")
+    p.add_argument("--jobs", type=int, default=1, help="batch: parallel processes (default 1)")
+    p.add_argument("--format", choices=("npz", "csv"), help="output format (default: from the suffix, else npz)")
+    p.add_argument("--solver", choices=("qp", "pinv"), default="qp", help="IK solver (default qp)")
+    p.add_argument("--no-stabilise", dest="stabilise", action="store_false",
+                   help="kinematic result only (base placed so the lower sole rests on z = 0)")
+    p.add_argument("--calibration", type=calibration_frame, default="auto",
+                   help="calibration frame: auto (T-pose at the start, else first), first, tpose, or an index")
+    p.add_argument("--smoothing", choices=("offline", "causal"), default="offline", help="Kalman mode")
+    p.add_argument("--lead-in", type=non_negative_float, default=1.0, help="seconds of blend from standing (1.0)")
+    p.add_argument("--velocity-factor", type=positive_float, default=0.8,
+                   help="limiter speed as a fraction of the URDF velocity limit (0.8)")
+    p.add_argument("--output-fps", type=positive_float, default=None,
+                   help="trajectory rate, Hz (default: the capture's; the capture is resampled first)")
+    p.add_argument("--gamma", type=non_negative_float, default=0.5, help="ZMP P-control gain, 1/s (0.5)")
+    p.add_argument("--k-xi", type=non_negative_float, default=4.0, help="capture-point feedback gain, 1/s (4.0)")
+    p.add_argument("--variable-height", action="store_true",
+                   help="LIPM with w2 = (z_com'' + g) / (z_com - z_zmp) instead of g / z_c")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_input_options(p)
+
+
+def add_later_stages(sub) -> None:
+    """export, preview, report, dmp, learn, simulate: their arguments come from their packages."""
+    p = sub.add_parser("export", help=retarget.exporters.cli.HELP, description=retarget.exporters.cli.DESCRIPTION)
+    retarget.exporters.cli.add_arguments(p)
+    for name, (help_text, description, add, _run) in retarget.viz.cli.COMMANDS.items():
+        add(sub.add_parser(name, help=help_text, description=description))
+    add_dmp, _ = retarget.learn.cli.COMMANDS["dmp"]
+    add_dmp(sub.add_parser("dmp", help="encode a trajectory's joints as DMPs (JSON)",
+                           description="Encode the selected joints of a trajectory as Dynamical Movement "
+                           "Primitives and write their parameters as JSON."))
+    p = sub.add_parser("learn", help="refine a demonstration by reinforcement learning (PI^BB)",
+                       description="Seed learning with a balanced demonstration: DMPs refined by PI^BB with "
+                       "covariance adaptation, with the paper's cost function.")
+    learn_sub = p.add_subparsers(dest="learn_command", metavar="TASK")
+    learn_sub.required = True
+    for words, help_text in (("learn reach", "learn a balanced reach to a new goal"),
+                             ("learn sweep", "grid-search a cost weight, in parallel processes")):
+        add, _ = retarget.learn.cli.COMMANDS[words]
+        add(learn_sub.add_parser(words.split()[1], help=help_text, description=help_text))
+    p = sub.add_parser("simulate", help="play a trajectory on a simulated robot (MuJoCo) and judge it",
+                       description="Play a trajectory in MuJoCo at 1 kHz (free base, sole contact boxes, PD + "
+                       "inverse-dynamics feed-forward) and report whether the robot stands: fall, foot slip, "
+                       "centre-of-pressure margin, tracking error, torque use. Exit 0: stood; 1: fell or slipped.")
+    retarget.physics.cli.add_arguments(p)
+
+
+def add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="time every stage against the kinematic floor",
+                       description="Benchmark the conversion stage by stage on one clip, in one run: frames per "
+                       "second per stage and whole, the kinematic floor (FK + Jacobians) and the ratio to it, "
+                       "scaling with clip length, peak memory.")
+    p.add_argument("--robot", default="talos", help="talos (default) or g1")
+    p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
+    p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
+    p.add_argument("--no-scaling", dest="scaling", action="store_false", help="skip the 10x-length run")
+    p.add_argument("--no-stream", dest="stream", action="store_false", help="skip the UDP stream latency run")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def add_stream(sub) -> None:
+    p = sub.add_parser("stream", help="retarget a live body-tracker stream (UDP JSON)",
+                       description="Receive tracker frames (one JSON datagram each, see retarget/stream/protocol.py) "
+                       "and send balanced robot commands, one per frame: causal filter, limiter, stabiliser and IK.")
+    p.add_argument("--listen", required=True, help="udp://HOST:PORT to receive tracker frames on")
+    p.add_argument("--send", required=True, help="udp://HOST:PORT to send commands to")
+    p.add_argument("--robot", default="talos", help="talos (default) or g1")
+    p.add_argument("--fps", type=positive_float, default=30.0, help="tracker frame rate (30)")
+    p.add_argument("--solver", choices=("qp", "pinv"), default="qp")
+    p.add_argument("--lead-in", type=non_negative_float, default=1.0, help="seconds of blend from standing")
+    p.add_argument("--max-frames", type=int, default=None, help="stop after this many commands")
+    p.add_argument("--idle-timeout", type=positive_float, default=5.0, help="stop after this long without data (s)")
+    p.add_argument("--json", action="store_true", help="print the final report as JSON")
+
+
+def add_replay(sub) -> None:
+    p = sub.add_parser("replay", help="send a capture file as a live tracker would",
+                       description="Stream any readable capture file as tracker frames (UDP JSON).")
+    p.add_argument("file", help="capture file")
+    p.add_argument("--to", required=True, help="udp://HOST:PORT")
+    p.add_argument("--rate", type=non_negative_float, default=1.0, help="playback speed (1 = real time, 0 = flat out)")
+    add_input_options(p)
