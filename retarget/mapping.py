@@ -463,10 +463,9 @@ class _Axis:
 class FrameDecomposer:
     """:func:`decompose` of one frame given the previous angles, in scalar arithmetic.
 
-    A live stream decomposes one rotation per chain and frame; numpy's per-call overhead then
-    dominates (about 1 ms per chain), so this redoes the same steps on Python floats (about
-    10-30 microseconds per chain). Equal to :func:`decompose` with ``previous`` to rounding
-    (tests/test_mapping.py).
+    A live stream decomposes one rotation per chain and frame, where numpy's per-call overhead
+    would dominate; this redoes the same steps on Python floats. Equal to :func:`decompose` with
+    ``previous`` to rounding (tests/test_mapping.py).
     """
 
     def __init__(self, chain: ChainModel):

@@ -1,4 +1,4 @@
-"""Kalman smoothing of joint-angle trajectories (filterpy's filter, run per joint block).
+"""Kalman smoothing of joint-angle trajectories (filterpy's filter, batched per joint block).
 
 One linear Kalman filter over all J joints. Per joint the state is [angle, velocity]
 (``model="cv"``, constant velocity, white-noise acceleration) or [angle, velocity, acceleration]
@@ -29,7 +29,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from retarget.errors import OptionError
 
@@ -79,31 +78,6 @@ def _checked_noise(dt: float, model: str, measurement_std: float, process_std: f
     return process_std
 
 
-def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: float,
-                 process_std: float | None) -> tuple[KalmanFilter, int]:
-    process_std = _checked_noise(dt, model, measurement_std, process_std)
-    n = first.shape[0]
-    f, q, h, m = _block_model(n, dt, model, process_std)
-    kf = KalmanFilter(dim_x=n * m, dim_z=n)
-    kf.F, kf.Q, kf.H = f, q, h
-    kf.R = np.eye(n) * measurement_std**2
-    x0 = np.zeros(n * m)
-    x0[::m] = first
-    kf.x = x0
-    p0 = np.kron(np.eye(n), np.diag([measurement_std**2] + [1.0] * (m - 1)))
-    kf.P = p0
-    return kf, m
-
-
-def _update_masked(kf: KalmanFilter, z: np.ndarray, mask: np.ndarray, measurement_std: float) -> None:
-    if mask.all():
-        kf.update(z)
-    elif mask.any():
-        h = kf.H[mask]
-        kf.update(z[mask], R=np.eye(int(mask.sum())) * measurement_std**2, H=h)
-    # nothing measured: the prediction stands
-
-
 def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
                    measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None) -> SmoothedJoints:
     """Forward Kalman filter and RTS smoother over a whole clip.
@@ -115,7 +89,7 @@ def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = No
     stretch reaches the steady state within 20-1000 frames and is then filled, not iterated).
     Given the gains, both passes are linear recursions ``x_k = A_k x_{k-1} + b_k``, solved batched
     over frames (:func:`_linear_recursion`). ``tests/test_smoothing.py`` checks it against filterpy
-    and against the frame-by-frame loop (:func:`_smooth_offline_loop`) to 1e-9.
+    and against a frame-by-frame loop to 1e-9.
 
     Args:
         angles: (N, J) mapped joint angles, rad.
@@ -335,40 +309,6 @@ def _linear_recursion(a: np.ndarray, b: np.ndarray, x_start: np.ndarray) -> np.n
     return out.reshape(blocks * size, j, m)[:n]
 
 
-def _smooth_offline_loop(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
-                         measurement_std: float = DEFAULT_MEASUREMENT_STD,
-                         process_std: float | None = None) -> SmoothedJoints:
-    """The frame-by-frame reference of :func:`smooth_offline` (the tests compare the two)."""
-    angles = np.asarray(angles, dtype=float)
-    n, j = angles.shape
-    valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
-    first = first_valid(angles, valid)
-    f1, q1, x, p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
-    r = measurement_std**2
-    m = f1.shape[0]
-    xs = np.empty((n, j, m))
-    ps = np.empty((n, j, m, m))
-    for k in range(n):
-        if k > 0:
-            x = x @ f1.T
-            p = f1 @ p @ f1.T + q1
-        ok = valid[k]
-        s_ = p[:, 0, 0] + r
-        gain = p[:, :, 0] / s_[:, None]                       # (J, m)
-        innovation = np.where(ok, angles[k] - x[:, 0], 0.0)
-        x = x + gain * innovation[:, None]
-        p = p - np.where(ok[:, None, None], gain[:, :, None] * p[:, None, 0, :], 0.0)
-        xs[k] = x
-        ps[k] = p
-    # Rauch-Tung-Striebel backward pass
-    for k in range(n - 2, -1, -1):
-        p_pred = f1 @ ps[k] @ f1.T + q1
-        c = ps[k] @ f1.T @ np.linalg.inv(p_pred)
-        xs[k] = xs[k] + np.einsum("jab,jb->ja", c, xs[k + 1] - xs[k] @ f1.T)
-        ps[k] = ps[k] + c @ (ps[k + 1] - p_pred) @ np.swapaxes(c, -1, -2)
-    return _split(xs.reshape(n, j * m), j, m)
-
-
 def first_valid(angles: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(J,) each joint's first measured angle (its first angle where it is never measured)."""
     idx = np.argmax(valid, axis=0)
@@ -401,7 +341,7 @@ class CausalJointFilter:
     def __init__(self, first: np.ndarray, fps: float, model: str = "cv",
                  measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None):
         first = np.asarray(first, dtype=float)
-        # the stacked filter (filterpy's, :func:`_make_filter`) per joint block: (J, m) states,
+        # the stacked filter (filterpy's KalmanFilter) per joint block: (J, m) states,
         # (J, m, m) covariances; equal to it to rounding (tests/test_smoothing.py)
         self._f, self._q, self._x, self._p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
         self._ft = self._f.T.copy()

@@ -1,11 +1,18 @@
-"""Packaging: the README's quick start and .ci/run agree; the wheel carries its data."""
+"""Packaging: the README's quick start and .ci/run agree; the wheel provides exactly the three import
+names and carries its data; installed in a fresh virtual environment it runs from any folder."""
 
 import re
 import subprocess
 import sys
+import sysconfig
 import zipfile
+from pathlib import Path
+
+import pytest
 
 from tests.conftest import REPO
+
+TOP_LEVEL = {"retarget", "ik", "stabiliser"}
 
 
 def readme_commands():
@@ -22,18 +29,65 @@ def test_quick_start_has_exactly_two_commands_and_ci_runs_the_second():
     assert "retarget convert data/samples/reach.bvh" in commands[0]
 
 
-def test_wheel_carries_profiles_and_sample(tmp_path):
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                    str(tmp_path), str(REPO)], check=True, capture_output=True, timeout=600)
-    wheel = next(tmp_path.glob("humanoid_retarget-*.whl"))
+                    str(out), str(REPO)], check=True, capture_output=True, timeout=900)
+    return next(out.glob("humanoid_retarget-*.whl"))
+
+
+def _top_level(names) -> set[str]:
+    return {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
+
+
+def test_wheel_provides_exactly_three_import_names_and_its_data(wheel):
     names = zipfile.ZipFile(wheel).namelist()
-    for needed in ("data/robots/talos.yaml", "data/robots/g1.yaml", "data/samples/reach.bvh", "retarget/cli.py",
-                   "ik/robot.py", "stabiliser/zmp.py"):
+    assert _top_level(names) == TOP_LEVEL
+    for needed in ("ik/profiles/talos.yaml", "ik/profiles/g1.yaml", "retarget/samples/reach.bvh",
+                   "retarget/cli/main.py", "ik/robot.py", "stabiliser/zmp.py"):
         assert needed in names, needed
-    # installed from the wheel, the package finds its own profiles (not the checkout's)
-    target = tmp_path / "site"
-    zipfile.ZipFile(wheel).extractall(target)
-    code = "from ik.models import bundled_profile; print(bundled_profile('g1'))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
-                         env={"PYTHONPATH": str(target), "PATH": ""}, check=True).stdout
-    assert out.strip().startswith(str(target))
+
+
+@pytest.fixture(scope="module")
+def fresh_venv(wheel, tmp_path_factory) -> Path:
+    """A new virtual environment with the wheel installed by pip (no dependencies: those are taken
+    from the test environment's site-packages through a .pth file, the checkout is not on the path)."""
+    venv = tmp_path_factory.mktemp("venv") / "fresh"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    python = venv / "bin" / "python"
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps", "--no-index",
+                    str(wheel)], check=True, capture_output=True, timeout=300)
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    deps = sysconfig.get_paths()["purelib"]
+    (site / "test_dependencies.pth").write_text(f"{deps}\nimport cmeel_pth\n")
+    return venv
+
+
+def test_installed_top_level_names_are_exactly_three(fresh_venv):
+    record = next(fresh_venv.glob("lib/python*/site-packages/humanoid_retarget-*.dist-info/RECORD"))
+    files = [line.split(",")[0] for line in record.read_text().splitlines()]
+    assert _top_level(f for f in files if not f.startswith("..")) == TOP_LEVEL
+
+
+def test_runs_from_a_folder_that_shadows_common_names(fresh_venv, tmp_path):
+    """A user's own data/, viz.py and learn.py beside their script shadow nothing of ours."""
+    work = tmp_path / "work"
+    (work / "data" / "robots").mkdir(parents=True)
+    (work / "viz.py").write_text("raise ImportError('the user viz.py was imported')\n")
+    (work / "learn.py").write_text("raise ImportError('the user learn.py was imported')\n")
+    code = ("import retarget, stabiliser, ik, retarget.viz, retarget.learn; from ik.models import bundled_profile; "
+            "print(retarget.__file__); print(bundled_profile('talos'))")
+    out = subprocess.run([str(fresh_venv / "bin" / "python"), "-c", code], cwd=work, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.split()
+    assert all(line.startswith(str(fresh_venv)) for line in lines), lines
+    sample = subprocess.run([str(fresh_venv / "bin" / "python"), "-c",
+                             "from retarget.samples import sample_path; print(sample_path())"],
+                            cwd=work, capture_output=True, text=True, check=True).stdout.strip()
+    run = subprocess.run([str(fresh_venv / "bin" / "retarget"), "convert", sample, "--robot", "g1", "-o", "out.npz",
+                          "-q"], cwd=work, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert (work / "out.npz").is_file() and "ZMP" in run.stdout

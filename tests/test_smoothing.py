@@ -1,10 +1,85 @@
 """retarget.smoothing: Kalman filter (filterpy), offline RTS and causal."""
 
+from __future__ import annotations
+
 import numpy as np
 import pytest
+from filterpy.kalman import KalmanFilter
 
 from retarget.errors import OptionError
-from retarget.smoothing import CausalJointFilter, smooth_causal, smooth_offline
+from retarget.smoothing import (
+    DEFAULT_MEASUREMENT_STD,
+    CausalJointFilter,
+    SmoothedJoints,
+    _block_model,
+    _block_start,
+    _checked_noise,
+    _split,
+    first_valid,
+    smooth_causal,
+    smooth_offline,
+)
+
+# --- the references the batched filters are checked against (filterpy's stacked filter, a frame loop)
+
+def _make_filter(first: np.ndarray, dt: float, model: str, measurement_std: float,
+                 process_std: float | None) -> tuple[KalmanFilter, int]:
+    process_std = _checked_noise(dt, model, measurement_std, process_std)
+    n = first.shape[0]
+    f, q, h, m = _block_model(n, dt, model, process_std)
+    kf = KalmanFilter(dim_x=n * m, dim_z=n)
+    kf.F, kf.Q, kf.H = f, q, h
+    kf.R = np.eye(n) * measurement_std**2
+    x0 = np.zeros(n * m)
+    x0[::m] = first
+    kf.x = x0
+    p0 = np.kron(np.eye(n), np.diag([measurement_std**2] + [1.0] * (m - 1)))
+    kf.P = p0
+    return kf, m
+
+
+def _update_masked(kf: KalmanFilter, z: np.ndarray, mask: np.ndarray, measurement_std: float) -> None:
+    if mask.all():
+        kf.update(z)
+    elif mask.any():
+        h = kf.H[mask]
+        kf.update(z[mask], R=np.eye(int(mask.sum())) * measurement_std**2, H=h)
+    # nothing measured: the prediction stands
+
+
+def _smooth_offline_loop(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
+                         measurement_std: float = DEFAULT_MEASUREMENT_STD,
+                         process_std: float | None = None) -> SmoothedJoints:
+    """The frame-by-frame reference of :func:`smooth_offline` (the tests compare the two)."""
+    angles = np.asarray(angles, dtype=float)
+    n, j = angles.shape
+    valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    first = first_valid(angles, valid)
+    f1, q1, x, p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
+    r = measurement_std**2
+    m = f1.shape[0]
+    xs = np.empty((n, j, m))
+    ps = np.empty((n, j, m, m))
+    for k in range(n):
+        if k > 0:
+            x = x @ f1.T
+            p = f1 @ p @ f1.T + q1
+        ok = valid[k]
+        s_ = p[:, 0, 0] + r
+        gain = p[:, :, 0] / s_[:, None]                       # (J, m)
+        innovation = np.where(ok, angles[k] - x[:, 0], 0.0)
+        x = x + gain * innovation[:, None]
+        p = p - np.where(ok[:, None, None], gain[:, :, None] * p[:, None, 0, :], 0.0)
+        xs[k] = x
+        ps[k] = p
+    # Rauch-Tung-Striebel backward pass
+    for k in range(n - 2, -1, -1):
+        p_pred = f1 @ ps[k] @ f1.T + q1
+        c = ps[k] @ f1.T @ np.linalg.inv(p_pred)
+        xs[k] = xs[k] + np.einsum("jab,jb->ja", c, xs[k + 1] - xs[k] @ f1.T)
+        ps[k] = ps[k] + c @ (ps[k + 1] - p_pred) @ np.swapaxes(c, -1, -2)
+    return _split(xs.reshape(n, j * m), j, m)
+
 
 FPS = 30.0
 
@@ -80,8 +155,6 @@ def test_bad_options():
 
 def test_batched_offline_filter_equals_filterpy():
     """The batched block filter is filterpy's KalmanFilter + rts_smoother on the stacked state."""
-    from retarget.smoothing import _make_filter
-
     _, _, meas = signal(seconds=2.0)
     valid = np.ones_like(meas, dtype=bool)
     valid[10:14, 1] = False
@@ -108,8 +181,6 @@ def test_batched_offline_filter_equals_filterpy():
 @pytest.mark.parametrize("fps", [30.0, 120.0])
 def test_batched_offline_equals_frame_loop(model, fps):
     """Shared covariances, the filled steady state and the blocked recursions change nothing."""
-    from retarget.smoothing import _smooth_offline_loop
-
     rng = np.random.default_rng(3)
     angles = np.cumsum(rng.normal(0.0, 0.05, (2501, 6)), axis=0)
     valid = rng.uniform(size=angles.shape) > 0.05      # scattered dropouts
@@ -150,8 +221,6 @@ def test_chunked_offline_equals_whole_clip(model, fps):
 
 def test_causal_block_filter_equals_filterpy():
     """The per-joint block filter of CausalJointFilter is filterpy's stacked filter."""
-    from retarget.smoothing import _make_filter, _update_masked
-
     _, _, meas = signal(seconds=2.0)
     valid = np.ones_like(meas, dtype=bool)
     valid[10:14, 1] = False
