@@ -17,15 +17,16 @@ from pathlib import Path
 
 from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
 
+import retarget
+from retarget.physics.simulate import simulate
+
 UPPER_BODY = ("dataset-2_raise-up-right-hand_normal_001.bvh", "dataset-2_wave-right-hand_normal_001.bvh",
               "dataset-1_bow_normal_001.bvh", "Ges01_wavehand.csv", "Ges05_demopoint.csv")
 
 
 def run_one(job: tuple[str, str, bool]) -> dict:
+    """Convert one clip for one robot (balanced or kinematic) and put it through the physics check."""
     warnings.filterwarnings("ignore")
-    import retarget
-    from retarget.physics.simulate import simulate
-
     path, robot, stabilise = job
     traj = retarget.convert(retarget.load_motion(path), robot, stabilise=stabilise)
     rep = simulate(traj)
@@ -37,7 +38,8 @@ def run_one(job: tuple[str, str, bool]) -> dict:
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    parser.add_argument("data", nargs="?",
+                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
     parser.add_argument("--robots", default="talos,g1")
     parser.add_argument("--kinematic", action="store_true")
     parser.add_argument("--jobs", type=int, default=2)
@@ -52,12 +54,13 @@ def main(argv: list[str]) -> int:
         jobs += [(str(c), r, False) for c in clips if c.name in UPPER_BODY for r in args.robots.split(",")]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(run_one, jobs))
-    print("| clip | robot | trajectory | fell | slip mm | CoP margin min mm | tracking max deg | torque asked x limit | passed |")
+    print("| clip | robot | trajectory | fell | slip mm | CoP margin min mm | tracking max deg "
+          "| torque asked x limit | passed |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         cop = "n/a" if r["cop"] is None else f"{r['cop']:.1f}"
-        print(f"| {r['clip']} | {r['robot']} | {r['mode']} | {r['fell']} | {r['slip']:.1f} | {cop} | {r['track']:.1f} | "
-              f"{r['torque']:.2f} | {'yes' if r['passed'] else 'NO'} |")
+        print(f"| {r['clip']} | {r['robot']} | {r['mode']} | {r['fell']} | {r['slip']:.1f} | {cop} | "
+              f"{r['track']:.1f} | {r['torque']:.2f} | {'yes' if r['passed'] else 'NO'} |")
     return 0
 
 

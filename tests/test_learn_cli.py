@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
+from retarget.errors import OptionError
 from retarget.learn.cli import COMMANDS, main
 from retarget.learn.dmp import load_dmp
 from retarget.learn.sweep import parse_values
-from retarget.errors import OptionError
 from tests.conftest import DATA, converted, require
 
 RAISE = DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh"

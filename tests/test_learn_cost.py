@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from retarget.errors import OptionError
 from retarget.learn.cost import (
     CostWeights,
     StabilityBarrier,
@@ -17,10 +18,23 @@ from retarget.learn.cost import (
     total,
     trajectory_similarity,
 )
-from retarget.learn.dtw import dtw_distance, dtw_distance_reference
-from retarget.errors import OptionError
+from retarget.learn.dtw import dtw_distance
 
 SQUARE = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])   # centre (0, 0), dist 1
+
+
+def dtw_distance_reference(a: np.ndarray, b: np.ndarray) -> float:
+    """The DTW distance by the plain double loop (O(T S) Python steps): the reference for dtw_distance."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    t_len, s_len = len(a), len(b)
+    acc = np.full((t_len + 1, s_len + 1), np.inf)
+    acc[0, 0] = 0.0
+    for i in range(1, t_len + 1):
+        for j in range(1, s_len + 1):
+            c = float(np.linalg.norm(a[i - 1] - b[j - 1]))
+            acc[i, j] = c + min(acc[i - 1, j], acc[i, j - 1], acc[i - 1, j - 1])
+    return float(acc[t_len, s_len])
 
 
 def z_rotation(angle: float) -> np.ndarray:

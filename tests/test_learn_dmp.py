@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from retarget.learn.dmp import FORMULATIONS, IJSPEERT_2013, KULVICIUS_2012, dmp_from_dict, fit, formulation, load_dmp
 from retarget.errors import InputError, OptionError
+from retarget.learn.dmp import (
+    FORMULATIONS,
+    IJSPEERT_2013,
+    KULVICIUS_2012,
+    dmp_from_dict,
+    fit,
+    formulation,
+    load_dmp,
+)
 
 
 def demo_trajectory(n: int = 91, duration: float = 3.0):

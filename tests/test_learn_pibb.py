@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from retarget.learn.pibb import PibbOptions, batched, optimise, probabilities, sample, update
 from retarget.errors import OptionError
+from retarget.learn.pibb import PibbOptions, batched, optimise, probabilities, sample, update
 
 
 def test_one_update_by_hand():

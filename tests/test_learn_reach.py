@@ -8,12 +8,19 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from ik.dynamics import trajectory_zmp
+from retarget.errors import OptionError
 from retarget.learn.cost import CostWeights
 from retarget.learn.pibb import PibbOptions
-from retarget.learn.reach import EFFECTORS, ReachingTask, ReachOptions, effector_frame, learn_reach, select_joints
-from retarget.errors import OptionError
+from retarget.learn.reach import (
+    EFFECTORS,
+    ReachingTask,
+    ReachOptions,
+    effector_frame,
+    learn_reach,
+    select_joints,
+)
 from stabiliser.support import signed_distance
-from ik.dynamics import trajectory_zmp
 from tests.conftest import DATA, converted, require
 
 RAISE = DATA / "mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh"
@@ -57,7 +64,7 @@ def test_rollout_zmp_and_effector_pose_match_the_project_dynamics(robot, demo):
     assert np.abs(reference[2:-2] - ev.zmp[0, 2:-2]).max() < 3e-3  # vs analytic DMP velocities/accelerations
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q[-1])
-    np.testing.assert_allclose(ev.effector_position[0], data.oMf[task._fid].translation, atol=1e-12)
+    np.testing.assert_allclose(ev.effector_position[0], data.oMf[task.frame_id].translation, atol=1e-12)
     # the goal is 5 cm off on each axis from where the demonstration ends
     assert ev.terms["pos"][0] == pytest.approx(np.sqrt(3) * 0.05, abs=0.01)
     assert ev.terms["ori"][0] < 0.05

@@ -6,8 +6,15 @@ import pinocchio as pin
 import pytest
 
 from ik.robot import load_robot
-from retarget.physics.model import PhysicsOptions, check_soles, efforts_from_urdf, from_mjcf, from_urdf, sole_poses
 from retarget.errors import InputError, ProfileError
+from retarget.physics.model import (
+    PhysicsOptions,
+    check_soles,
+    efforts_from_urdf,
+    from_mjcf,
+    from_urdf,
+    sole_poses,
+)
 from tests.conftest import DATA, require
 
 MENAGERIE_TALOS = DATA / "models" / "pal_talos" / "scene_motor.xml"

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from ik.robot import load_robot
+from retarget.errors import ProfileError
 from retarget.physics import synthetic
 from retarget.physics.model import PhysicsOptions, efforts_from_urdf
 from retarget.physics.simulate import SimulationOptions, build_model, simulate, simulate_recorded
-from retarget.errors import ProfileError
 from retarget.trajectory import Trajectory
 from tests.conftest import DATA, converted, require
 

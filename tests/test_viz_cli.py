@@ -92,9 +92,9 @@ def test_library_raises_the_projects_input_error(sample_npz, tmp_path):
         load_trajectory(tmp_path / "absent.npz")
     traj = load_trajectory(sample_npz)
     with pytest.raises(InputError, match="do not match robot g1"):
-        viz.write_report(traj, tmp_path / "g1", robot="g1")
+        retarget.viz.write_report(traj, tmp_path / "g1", robot="g1")
     with pytest.raises(InputError, match="do not match robot g1"):
-        viz.preview(traj, html=tmp_path / "g1.html", robot="g1")
+        retarget.viz.preview(traj, html=tmp_path / "g1.html", robot="g1")
 
 
 def test_help_texts():

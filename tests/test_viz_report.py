@@ -68,13 +68,14 @@ def test_json_matches_the_trajectory_summary(report):
 
 
 def test_plots_are_real_images_of_their_size(report):
-    from retarget.viz.browser import read_png
+    from PIL import Image
 
     _, rep = report
     for f in rep.files:
         if not f["file"].endswith(".png"):
             continue
-        image = read_png(rep.directory / f["file"])
+        with Image.open(rep.directory / f["file"]) as im:
+            image = np.asarray(im.convert("RGB"))
         assert image.shape == (f["height"], f["width"], 3), f
         assert min(f["width"], f["height"]) >= 250, f
         ink = np.any(image < 200, axis=2).mean()  # share of non-background pixels: lines, text, patches
@@ -93,8 +94,8 @@ def test_markdown_shows_every_plot_and_the_figures(report):
 
 def test_inset_polygon_and_drift_series(report):
     from ik.robot import load_robot
-    from stabiliser.support import signed_distance
     from retarget.viz.series import inset_polygon, sole_drift
+    from stabiliser.support import signed_distance
 
     traj, _ = report
     polygon = np.asarray(traj.support_polygon)

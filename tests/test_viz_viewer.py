@@ -13,6 +13,36 @@ from tests.conftest import DATA, converted, require
 WAVE = DATA / "mocap" / "bandai" / "dataset-2_wave-right-hand_normal_001.bvh"
 
 
+def read_png(path) -> np.ndarray:
+    """(H, W, 3) uint8 pixels of a PNG, rows top to bottom."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
+def changed_mask(image: np.ndarray, reference: np.ndarray, threshold: float = 24.0) -> np.ndarray:
+    """(H, W) bool: pixels whose colour differs from the reference by more than ``threshold`` (0-255, max channel)."""
+    assert image.shape == reference.shape
+    return np.max(np.abs(image.astype(np.int16) - reference.astype(np.int16)), axis=2) > threshold
+
+
+def coverage(mask: np.ndarray) -> dict[str, float]:
+    """Share of the image a mask (H, W) covers and its bounding box (fractions of width and height)."""
+    share = float(mask.mean())
+    if not mask.any():
+        return {"share": share, "left": 0.0, "right": 0.0, "top": 0.0, "bottom": 0.0}
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    h, w = mask.shape
+    return {"share": share, "left": cols[0] / w, "right": (cols[-1] + 1) / w, "top": rows[0] / h,
+            "bottom": (rows[-1] + 1) / h}
+
+
+def colour_spread(image: np.ndarray) -> float:
+    """Standard deviation of the pixel values (0 for a blank image)."""
+    return float(image.astype(float).std())
+
+
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     """The wave clip on TALOS with the person, exported twice: as is, and with the robot hidden."""
@@ -68,7 +98,7 @@ def test_export_embeds_meshes_and_the_animation(exported):
 @pytest.fixture(scope="module")
 def shots(exported, tmp_path_factory):
     """Chromium screenshots: the robot at 0.3 s (lead-in) and 2.0 s (waving), and the robot-less scene at 2.0 s."""
-    from retarget.viz.browser import find_chromium, read_png, screenshot
+    from retarget.viz.browser import find_chromium, screenshot
 
     if find_chromium() is None:
         pytest.skip("chromium not installed (apt-get install chromium)")
@@ -79,8 +109,6 @@ def shots(exported, tmp_path_factory):
 
 
 def test_headless_chromium_draws_the_robot_offline(shots):
-    from retarget.viz.browser import changed_mask, colour_spread, coverage
-
     late, empty = shots["late"], shots["empty"]
     assert late.shape == (768, 1024, 3)
     assert colour_spread(late) > 20 and colour_spread(empty) > 5  # neither blank
@@ -92,8 +120,6 @@ def test_headless_chromium_draws_the_robot_offline(shots):
 
 
 def test_the_animation_plays(shots):
-    from retarget.viz.browser import changed_mask
-
     # 0.3 s: standing in the lead-in, arms down; 2.0 s: the right hand up, waving. The poses differ visibly.
     moved = changed_mask(shots["late"], shots["early"]).mean()
     assert moved > 0.01, moved

@@ -3,7 +3,8 @@
 One builder serves the conversion (in memory or streamed), the learning stage and any trajectory
 in memory (:func:`summarise`). Units: mm and degrees for the soles and the ZMP, degrees for
 fidelity; the ZMP margin is the signed distance of the multibody ZMP to the support polygon's
-boundary (positive inside), the centre distance its distance to the polygon's centroid.
+boundary (positive inside), the centre distance its distance to the polygon's centre (the point furthest
+from its boundary, :func:`stabiliser.support.polygon_centre`).
 """
 
 from __future__ import annotations

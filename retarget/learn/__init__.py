@@ -1,6 +1,7 @@
 """Learning stage: stabilised demonstrations -> DMPs -> PI^BB -> precise, balanced reaching motions.
 
-Method: Savevska & Ude, Appl. Sci. 2024, 14(1), 39, sections 3-4; ``shared/design/method.md`` section 5.
+Method: Savevska & Ude, Appl. Sci. 2024, 14(1), 39, sections 3-4; ``shared/design/method.md`` section 5;
+design notes: ``docs/learning.md``.
 
 Modules (one concept each):
 
@@ -8,7 +9,15 @@ Modules (one concept each):
 * :mod:`retarget.learn.pibb` -- PI^BB with covariance adaptation, generic over a batched cost.
 * :mod:`retarget.learn.dtw` -- dynamic time warping distance.
 * :mod:`retarget.learn.cost` -- the paper's cost terms (eq. 14-21) as pure functions.
-* :mod:`retarget.learn.reach` -- the reaching-with-balance task on a robot and a demonstration.
+* :mod:`retarget.learn.selection` -- the learnt joint sets and the effector frames.
+* :mod:`retarget.learn.demonstration` -- the demonstration on the rollout time grid.
+* :mod:`retarget.learn.task` -- the reaching-with-balance task: settings and set-up.
+* :mod:`retarget.learn.motion` -- what a rollout moves: DMP joints into a held (balanced) lower body.
+* :mod:`retarget.learn.evaluation` -- rollouts and their cost (multibody ZMP, effector pose).
+* :mod:`retarget.learn.exploration` -- the initial exploration covariance.
+* :mod:`retarget.learn.adaptation` -- the warm start: the DMPs adapted to the new goal pose.
+* :mod:`retarget.learn.summary` -- the summary of a learnt trajectory.
+* :mod:`retarget.learn.reach` -- :func:`~retarget.learn.reach.learn_reach`: PI^BB on a reaching task.
 * :mod:`retarget.learn.sweep` -- grid search over cost weights, in parallel processes.
 * :mod:`retarget.learn.plots` -- figures 5, 6 and 11 of the paper as PNG files.
 * :mod:`retarget.learn.cli` -- ``retarget dmp``, ``retarget learn reach``, ``retarget learn sweep``.

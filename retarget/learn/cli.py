@@ -14,8 +14,19 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
+from ik.robot import load_robot
 from retarget.errors import InputError, OptionError, RetargetError
+from retarget.files import atomic_write_bytes
+from retarget.learn.cost import CostWeights
+from retarget.learn.dmp import fit
+from retarget.learn.pibb import PibbOptions
+from retarget.learn.plots import plot_learning, plot_motion, plot_sweep
+from retarget.learn.reach import ReachingTask, ReachOptions, learn_reach, select_joints
+from retarget.learn.sweep import make_runs, parse_values, table
+from retarget.learn.sweep import run_sweep as run_grid
+from retarget.trajectory import load_trajectory
 
 
 def _floats(text: str, n: int, what: str) -> np.ndarray:
@@ -42,14 +53,12 @@ def _frames(text: str | None) -> tuple[int | None, int | None] | None:
 
 
 def _load_demo(path: str):
-    from ik.robot import load_robot
-    from retarget.trajectory import load_trajectory
-
     demo = load_trajectory(path)
     try:
         robot = load_robot(demo.robot)
     except RetargetError:
-        raise InputError(path, None, f"robot {demo.robot!r} of the trajectory is not a bundled robot") from None
+        raise InputError(path, None,
+                         f"robot {demo.robot!r} of the trajectory is not a bundled robot") from None
     return robot, demo
 
 
@@ -58,22 +67,21 @@ def add_dmp_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``retarget dmp TRAJ.npz --joints upper-body -o DMP.json``."""
     p.add_argument("trajectory", help="trajectory file (NPZ or CSV) written by retarget convert")
     p.add_argument("--joints", default="upper-body",
-                   help="joint set: upper-body (arms + head + torso), arms, torso, head, legs, all, groups joined "
-                        "by + (arms+torso), or joint names separated by commas (default upper-body)")
+                   help="joint set: upper-body (arms + head + torso), arms, torso, head, legs, all, "
+                        "groups joined by + (arms+torso), or joint names separated by commas "
+                        "(default upper-body)")
     p.add_argument("-o", "--output", help="DMP JSON file (default: <trajectory stem>_dmp.json here)")
     p.add_argument("--basis", type=int, default=20, help="Gaussian basis functions per joint (default 20)")
     p.add_argument("--formulation", default="ijspeert2013",
                    help="ijspeert2013 (default) or kulvicius2012 (the paper authors' variant: linear phase, "
                         "delayed goal, sigmoid gate)")
-    p.add_argument("--fit", choices=("batch", "lwr"), default="batch", help="least-squares fit (default batch)")
+    p.add_argument("--fit", choices=("batch", "lwr"), default="batch",
+                   help="least-squares fit (default batch)")
     p.add_argument("--frames", help="START:STOP window of the trajectory's frames")
     p.add_argument("--json", action="store_true", help="print the fit figures as JSON")
 
 
 def run_dmp(args: argparse.Namespace) -> int:
-    from retarget.learn.dmp import fit
-    from retarget.learn.reach import select_joints
-
     robot, demo = _load_demo(args.trajectory)
     window = _frames(args.frames)
     sl = slice(*window) if window else slice(None)
@@ -86,7 +94,8 @@ def run_dmp(args: argparse.Namespace) -> int:
     err = np.abs(reproduced - positions)
     figures = {"joints": len(names), "parameters": dmp.n_parameters, "basis": dmp.n_basis,
                "formulation": dmp.formulation.name, "duration_s": dmp.tau,
-               "reproduction_rms_rad": float(np.sqrt(np.mean(err**2))), "reproduction_max_rad": float(err.max()),
+               "reproduction_rms_rad": float(np.sqrt(np.mean(err**2))),
+               "reproduction_max_rad": float(err.max()),
                "worst_joint": names[int(np.argmax(err.max(axis=0)))]}
     out = Path(args.output) if args.output else Path(f"{Path(args.trajectory).stem}_dmp.json")
     dmp.save(out, extra={"source": str(args.trajectory), "robot": robot.name, "frames": window, **figures})
@@ -94,10 +103,10 @@ def run_dmp(args: argparse.Namespace) -> int:
         print(json.dumps({"output": str(out), **figures}, indent=2))
     else:
         print(f"wrote       {out}")
-        print(f"DMPs        {figures['joints']} joints x ({dmp.n_basis} weights + goal) = {dmp.n_parameters} parameters, "
-              f"{dmp.formulation.name}, {dmp.tau:.2f} s")
-        print(f"fit         reproduction error rms {np.degrees(figures['reproduction_rms_rad']):.2f} deg, max "
-              f"{np.degrees(figures['reproduction_max_rad']):.2f} deg ({figures['worst_joint']})")
+        print(f"DMPs        {figures['joints']} joints x ({dmp.n_basis} weights + goal) = "
+              f"{dmp.n_parameters} parameters, {dmp.formulation.name}, {dmp.tau:.2f} s")
+        print(f"fit         reproduction error rms {np.degrees(figures['reproduction_rms_rad']):.2f} deg, "
+              f"max {np.degrees(figures['reproduction_max_rad']):.2f} deg ({figures['worst_joint']})")
     return 0
 
 
@@ -105,39 +114,40 @@ def run_dmp(args: argparse.Namespace) -> int:
 def _add_task_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("demo", help="stabilised demonstration: a trajectory NPZ written by retarget convert")
     p.add_argument("--effector", default="right_hand",
-                   help="right_hand (TALOS gripper_right_base_link), left_hand, right_wrist (arm_right_7_link), "
-                        "left_wrist, or a model frame name (default right_hand)")
+                   help="right_hand (TALOS gripper_right_base_link), left_hand, right_wrist "
+                        "(arm_right_7_link), left_wrist, or a model frame name (default right_hand)")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"), help="goal position, world frame, m")
+    g.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"),
+                   help="goal position, world frame, m")
     g.add_argument("--goal-offset", nargs=3, type=float, metavar=("DX", "DY", "DZ"),
                    help="goal = the demonstration's final effector position + this offset, m")
     p.add_argument("--goal-quat", nargs=4, type=float, metavar=("X", "Y", "Z", "W"),
-                   help="goal orientation quaternion (default: the demonstration's final effector orientation)")
-    p.add_argument("--weights", default="", help="cost weights, e.g. stab=20,pos=20,ori=4,traj=0,acc=0,limit=100 "
-                                                 "(those defaults for unnamed terms)")
+                   help="goal orientation quaternion "
+                        "(default: the demonstration's final effector orientation)")
+    p.add_argument("--weights", default="",
+                   help="cost weights, e.g. stab=20,pos=20,ori=4,traj=0,acc=0,limit=100 "
+                        "(those defaults for unnamed terms)")
     p.add_argument("--updates", type=int, default=150, help="PI^BB updates (default 150)")
     p.add_argument("--rollouts", type=int, default=30, help="rollouts per update (default 30)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--joints", default="upper-body", help="learnt joint set (default upper-body)")
     p.add_argument("--rate", type=float, default=100.0, help="rollout sample rate, Hz (default 100)")
     p.add_argument("--basis", type=int, default=20, help="basis functions per DMP (default 20)")
-    p.add_argument("--formulation", default="ijspeert2013", help="DMP formulation (ijspeert2013 or kulvicius2012)")
+    p.add_argument("--formulation", default="ijspeert2013",
+                   help="DMP formulation (ijspeert2013 or kulvicius2012)")
     p.add_argument("--lower-body", choices=("balanced", "final", "initial", "demo"), default="balanced",
-                   help="base and legs: as the two-task IK balances the DMP reproduction (default), held at the "
-                        "demonstration's final or initial frame, or following the demonstration")
+                   help="base and legs: as the two-task IK balances the DMP reproduction (default), "
+                        "held at the demonstration's final or initial frame, or following the demonstration")
     p.add_argument("--frames", help="START:STOP window of the demonstration's frames")
     p.add_argument("--diagonal", action="store_true", help="adapt a diagonal covariance only")
     p.add_argument("--no-warm-start", dest="warm_start", action="store_false",
-                   help="start from the demonstration's DMPs (the paper) instead of moving the effector joints' "
-                        "goals onto the new goal first")
+                   help="start from the demonstration's DMPs (the paper) instead of moving the effector "
+                        "joints' goals onto the new goal first")
     p.add_argument("--exploration", nargs=2, type=float, metavar=("ARM", "OTHER"),
                    help="initial exploration, rad: the effector's arm joints and the other joints")
 
 
-def _reach_options(args: argparse.Namespace):
-    from retarget.learn.cost import CostWeights
-    from retarget.learn.reach import ReachOptions
-
+def _reach_options(args: argparse.Namespace) -> ReachOptions:
     extra = {}
     if args.exploration is not None:
         if min(args.exploration) < 0:
@@ -150,9 +160,7 @@ def _reach_options(args: argparse.Namespace):
                         lower_body=args.lower_body, frames=_frames(args.frames), **extra)
 
 
-def _pibb_options(args: argparse.Namespace):
-    from retarget.learn.pibb import PibbOptions
-
+def _pibb_options(args: argparse.Namespace) -> PibbOptions:
     if args.updates < 0 or args.rollouts < 2:
         raise OptionError("--updates must be >= 0 and --rollouts >= 2")
     return PibbOptions(n_updates=args.updates, n_samples=args.rollouts, diagonal=args.diagonal)
@@ -166,10 +174,6 @@ def add_reach_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_reach(args: argparse.Namespace) -> int:
-    from retarget.learn.plots import plot_learning, plot_motion
-    from retarget.learn.reach import ReachingTask, learn_reach
-    from retarget.files import atomic_write_bytes
-
     robot, demo = _load_demo(args.demo)
     options = _reach_options(args)
     task = ReachingTask(robot, demo, args.goal, args.goal_quat, options, goal_offset=args.goal_offset)
@@ -179,11 +183,13 @@ def run_reach(args: argparse.Namespace) -> int:
     def progress(u, history):
         if not args.quiet and (u % 10 == 0 or u == args.updates):
             i = history.mean_info[-1]
-            print(f"update {u:4d}  cost {i['cost']:.4f}  position {i['position_error_mm']:.2f} mm  orientation "
-                  f"{i['orientation_error_rad']:.4f} rad  ZMP from centre {i['zmp_centre_distance_mm']:.1f} mm, "
+            print(f"update {u:4d}  cost {i['cost']:.4f}  position {i['position_error_mm']:.2f} mm  "
+                  f"orientation {i['orientation_error_rad']:.4f} rad  "
+                  f"ZMP from centre {i['zmp_centre_distance_mm']:.1f} mm, "
                   f"margin {i['zmp_margin_min_mm']:.1f} mm", file=sys.stderr, flush=True)
 
-    result = learn_reach(task, _pibb_options(args), seed=args.seed, warm_start=args.warm_start, callback=progress)
+    result = learn_reach(task, _pibb_options(args), seed=args.seed, warm_start=args.warm_start,
+                         callback=progress)
     traj_path = result.trajectory.save(out / f"{stem}_reach.npz")
     dmp_path = result.learnt_dmp().save(out / f"{stem}_reach_dmp.json",
                                         extra={"source": str(args.demo), "robot": robot.name,
@@ -197,26 +203,28 @@ def run_reach(args: argparse.Namespace) -> int:
     paths = {"initial (demonstration DMP)": _effector_path(task, initial_q),
              "learnt": _effector_path(task, result.trajectory.configurations())}
     initial_zmp = task.evaluate(task.initial_parameters()).zmp[0]
-    plot_motion(task.barrier.polygon, task.barrier.centre, {"initial": initial_zmp, "learnt": result.trajectory.zmp},
+    plot_motion(task.barrier.polygon, task.barrier.centre,
+                {"initial": initial_zmp, "learnt": result.trajectory.zmp},
                 paths, task.goal_position, out / "motion.png", title=f"{stem}: initial and learnt motion")
     s = result.trajectory.metadata["summary"]
     print(f"wrote       {traj_path}, {dmp_path.name}, learning.png, motion.png, learning_curve.json in {out}")
-    print(f"learning    {args.updates} updates x {args.rollouts} rollouts in {result.seconds:.1f} s, seed {args.seed}; "
-          f"within 5 mm / 0.02 rad from update {result.converged_update}")
+    print(f"learning    {args.updates} updates x {args.rollouts} rollouts in {result.seconds:.1f} s, "
+          f"seed {args.seed}; within 5 mm / 0.02 rad from update {result.converged_update}")
     print(f"reach       position error {s['position_error_mm']:.2f} mm, orientation error "
           f"{s['orientation_error_rad']:.4f} rad ({task.effector})")
-    print(f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'}"
-          f" the support polygon on every frame); distance from centre mean {s['zmp_centre_distance_mean_mm']:.1f} mm")
-    print(f"limits      {s['position_limit_violations']} position and {s['velocity_limit_violations']} velocity violations")
+    where = "inside" if s["zmp_inside_all_frames"] else "OUTSIDE"
+    print(f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm ({where} the support polygon on every "
+          f"frame); distance from centre mean {s['zmp_centre_distance_mean_mm']:.1f} mm")
+    print(f"limits      {s['position_limit_violations']} position and "
+          f"{s['velocity_limit_violations']} velocity violations")
     return 0
 
 
-def _effector_path(task, configurations: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
-
+def _effector_path(task: ReachingTask, configurations: np.ndarray) -> np.ndarray:
+    """(N, 3) the effector's positions (world, m) over configurations (N, nq)."""
     model = task.model
     data = model.createData()
-    fid = model.getFrameId(task.effector)
+    fid = task.frame_id
     out = np.empty((len(configurations), 3))
     for k, q in enumerate(configurations):
         pin.framesForwardKinematics(model, data, q)
@@ -230,18 +238,14 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     _add_task_arguments(p)
     for term in ("stab", "pos", "ori", "traj", "acc"):
         p.add_argument(f"--w-{term}", metavar="RANGE", help=f"values of w_{term}: START:STOP:STEP or a,b,c")
-    p.add_argument("--seeds", type=int, default=1, help="runs per grid point, seeds seed..seed+N-1 (default 1)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="runs per grid point, seeds seed..seed+N-1 (default 1)")
     p.add_argument("--tail", type=int, default=50, help="updates averaged per run (the last N, default 50)")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: CPU count)")
     p.add_argument("-o", "--output", required=True, help="output folder")
 
 
 def run_sweep(args: argparse.Namespace) -> int:
-    from retarget.learn.plots import plot_sweep
-    from retarget.learn.sweep import make_runs, parse_values, table
-    from retarget.learn.sweep import run_sweep as sweep
-    from retarget.files import atomic_write_bytes
-
     axes = {t: parse_values(getattr(args, f"w_{t}")) for t in ("stab", "pos", "ori", "traj", "acc")
             if getattr(args, f"w_{t}") is not None}
     if not axes:
@@ -257,7 +261,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     def progress(done, count):
         print(f"run {done}/{count} done", file=sys.stderr, flush=True)
 
-    rows = sweep(runs, args.jobs, progress)
+    rows = run_grid(runs, args.jobs, progress)
     out = Path(args.output)
     swept = list(axes)
     atomic_write_bytes(out / "sweep.json", json.dumps({"swept": swept, "runs": rows}, indent=1).encode())

@@ -22,8 +22,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from retarget.learn.dtw import dtw_distance
 from retarget.errors import OptionError
+from retarget.learn.dtw import dtw_distance
 from stabiliser.support import polygon_centre, signed_distance
 
 TERMS = ("stab", "pos", "ori", "traj", "acc", "limit")
@@ -68,7 +68,8 @@ class CostWeights:
 # -- stability ---------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StabilityBarrier:
-    """f_stab for one support polygon (K, 2): its centre (2,), the centre's distance to the border, eps (m)."""
+    """f_stab for one support polygon (K, 2): its centre (2,), the centre's distance to the border and
+    eps (all m)."""
 
     polygon: np.ndarray
     centre: np.ndarray
@@ -138,7 +139,8 @@ def quaternion_log(q: np.ndarray) -> np.ndarray:
 
 def orientation_error(quaternion: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """C_ori (...): 2 ||log(q(T) q_g^*)|| for final effector orientations (..., 4), rad."""
-    return 2.0 * np.linalg.norm(quaternion_log(quaternion_multiply(quaternion, quaternion_conjugate(goal))), axis=-1)
+    return 2.0 * np.linalg.norm(quaternion_log(quaternion_multiply(quaternion, quaternion_conjugate(goal))),
+                                axis=-1)
 
 
 # -- trajectory shape ---------------------------------------------------------------------------------

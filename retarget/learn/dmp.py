@@ -23,7 +23,7 @@ Two formulations (:data:`FORMULATIONS`):
     would make the forcing term vanish, so that joint's scale is fixed to its range instead (stored
     per joint as ``scale``). ``scaling="amplitude"`` fixes every joint's scale that way (DmpBbo's
     AMPLITUDE_SCALING): the forcing term is then linear in the parameters, which learning needs
-    (see :mod:`retarget.learn.reach`).
+    (see :mod:`retarget.learn.adaptation`).
 ``kulvicius2012`` (the variant the paper's authors used, DmpBbo's KULVICIUS_2012_JOINING)
     k = 100, d = 20; linear phase p = s (0 -> 1); delayed goal, alpha_g = 15; gate = a slowly
     decaying sigmoid 1 / (1 + exp(rate (s - inflection))) with rate 15, inflection 0.85, so the
@@ -130,9 +130,11 @@ class Formulation:
         return centres, widths
 
 
-IJSPEERT_2013 = Formulation(name="ijspeert2013", stiffness=25.0 * 25.0 / 4.0, damping=25.0, phase="exponential",
+IJSPEERT_2013 = Formulation(name="ijspeert2013", stiffness=25.0 * 25.0 / 4.0, damping=25.0,
+                            phase="exponential",
                             alpha_x=25.0 / 3.0, goal_alpha=None, gate="phase", scaling="goal")
-KULVICIUS_2012 = Formulation(name="kulvicius2012", stiffness=100.0, damping=20.0, phase="linear", goal_alpha=15.0,
+KULVICIUS_2012 = Formulation(name="kulvicius2012", stiffness=100.0, damping=20.0, phase="linear",
+                             goal_alpha=15.0,
                              gate="sigmoid", gate_rate=15.0, gate_inflection=0.85, scaling="none")
 FORMULATIONS = {"ijspeert2013": IJSPEERT_2013, "kulvicius2012": KULVICIUS_2012}
 ALIASES = {"ijspeert": "ijspeert2013", "variant": "kulvicius2012", "dmpbbo": "kulvicius2012"}
@@ -150,7 +152,8 @@ def formulation(name: str | Formulation) -> Formulation:
 
 @dataclass(frozen=True)
 class Rollout:
-    """An integrated DMP: times (T,) s; positions, velocities, accelerations (..., T, J) in rad, rad/s, rad/s^2."""
+    """An integrated DMP: times (T,) s; positions, velocities, accelerations (..., T, J) in rad, rad/s,
+    rad/s^2."""
 
     times: np.ndarray
     positions: np.ndarray
@@ -189,7 +192,7 @@ class Dmp:
         self.scale = np.asarray(self.scale, dtype=float)
         self.yd0 = np.zeros_like(self.y0) if self.yd0 is None else np.asarray(self.yd0, dtype=float)
         j = len(self.joint_names)
-        if self.y0.shape != (j,) or self.goal.shape != (j,) or self.scale.shape != (j,) or self.yd0.shape != (j,):
+        if any(a.shape != (j,) for a in (self.y0, self.goal, self.scale, self.yd0)):
             raise OptionError(f"DMP arrays must have one entry per joint ({j})")
         if self.weights.shape[0] != j:
             raise OptionError(f"DMP weights must be (J, N) with J = {j}, got {self.weights.shape}")
@@ -226,10 +229,6 @@ class Dmp:
         weights, goal = self.split(theta)
         return replace(self, weights=weights.copy(), goal=goal.copy())
 
-    def parameter_joints(self) -> np.ndarray:
-        """(P,) index of the joint each parameter belongs to."""
-        return np.repeat(np.arange(self.n_joints), self.n_basis + 1)
-
     def goal_mask(self) -> np.ndarray:
         """(P,) True where the parameter is a goal."""
         mask = np.zeros((self.n_joints, self.n_basis + 1), dtype=bool)
@@ -262,7 +261,8 @@ class Dmp:
             weights, goal = self.weights, self.goal
         else:
             weights, goal = self.split(theta)
-        return integrate(self.formulation, self.tau, self.y0, self.yd0, goal, weights, self.forcing_scale(goal), times)
+        return integrate(self.formulation, self.tau, self.y0, self.yd0, goal, weights,
+                         self.forcing_scale(goal), times)
 
     def rollout(self, fps: float, theta: np.ndarray | None = None) -> Rollout:
         """Integrate over 0 .. tau at (about) ``fps`` samples per second."""
@@ -279,9 +279,10 @@ class Dmp:
         probe = np.zeros((n, self.n_joints, n))
         probe[np.arange(n), :, np.arange(n)] = 1.0
         scale = self.forcing_scale(self.goal)
-        base = integrate(self.formulation, self.tau, self.y0, self.yd0, self.goal, np.zeros_like(self.weights),
-                         scale, times).positions
-        moved = integrate(self.formulation, self.tau, self.y0, self.yd0, self.goal, probe, scale, times).positions
+        base = integrate(self.formulation, self.tau, self.y0, self.yd0, self.goal,
+                         np.zeros_like(self.weights), scale, times).positions
+        moved = integrate(self.formulation, self.tau, self.y0, self.yd0, self.goal, probe, scale,
+                          times).positions
         return np.abs(moved - base).max(axis=-2).T  # (N, J) -> (J, N)
 
     # -- JSON -----------------------------------------------------------------------------------------
@@ -289,7 +290,8 @@ class Dmp:
         return {
             "format": FORMAT, "format_version": FORMAT_VERSION, "formulation": asdict(self.formulation),
             "tau": float(self.tau), "n_basis": self.n_basis,
-            "joints": [{"name": n, "y0": float(self.y0[j]), "yd0": float(self.yd0[j]), "goal": float(self.goal[j]),
+            "joints": [{"name": n, "y0": float(self.y0[j]), "yd0": float(self.yd0[j]),
+                        "goal": float(self.goal[j]),
                         "scale": None if np.isnan(self.scale[j]) else float(self.scale[j]),
                         "weights": [float(w) for w in self.weights[j]]}
                        for j, n in enumerate(self.joint_names)],
@@ -309,13 +311,16 @@ def dmp_from_dict(doc: dict[str, Any], source: str | Path | None = None) -> Dmp:
     """The DMP a :meth:`Dmp.to_dict` document describes."""
     try:
         if doc.get("format") != FORMAT:
-            raise InputError(source, None, f"not a DMP file (format {doc.get('format')!r}, expected {FORMAT!r})")
+            raise InputError(source, None,
+                             f"not a DMP file (format {doc.get('format')!r}, expected {FORMAT!r})")
         form = Formulation(**doc["formulation"])
         joints = doc["joints"]
         return Dmp(
             formulation=form, joint_names=[str(j["name"]) for j in joints], tau=float(doc["tau"]),
-            y0=np.array([j["y0"] for j in joints], dtype=float), goal=np.array([j["goal"] for j in joints], dtype=float),
-            weights=np.array([j["weights"] for j in joints], dtype=float).reshape(len(joints), int(doc["n_basis"])),
+            y0=np.array([j["y0"] for j in joints], dtype=float),
+            goal=np.array([j["goal"] for j in joints], dtype=float),
+            weights=np.array([j["weights"] for j in joints], dtype=float).reshape(len(joints),
+                                                                                  int(doc["n_basis"])),
             scale=np.array([np.nan if j.get("scale") is None else j["scale"] for j in joints], dtype=float),
             yd0=np.array([j.get("yd0", 0.0) for j in joints], dtype=float))
     except InputError:
@@ -361,8 +366,8 @@ def _discretise(form: Formulation, tau: float, dt: float) -> tuple[np.ndarray, n
     return e[:2, :2], e[:2, 2], e[:2, 3]
 
 
-def integrate(form: Formulation, tau: float, y0: np.ndarray, yd0: np.ndarray, goal: np.ndarray, weights: np.ndarray,
-              scale: np.ndarray, times: np.ndarray) -> Rollout:
+def integrate(form: Formulation, tau: float, y0: np.ndarray, yd0: np.ndarray, goal: np.ndarray,
+              weights: np.ndarray, scale: np.ndarray, times: np.ndarray) -> Rollout:
     """Integrate DMPs (pure function; see :meth:`Dmp.integrate`).
 
     Args:
@@ -421,7 +426,8 @@ def integrate(form: Formulation, tau: float, y0: np.ndarray, yd0: np.ndarray, go
 # ------------------------------------------------------------------------------------------------
 def fit(positions: np.ndarray, times: np.ndarray, joint_names: list[str] | None = None,
         n_basis: int = 20, form: str | Formulation = "ijspeert2013", method: str = "batch",
-        velocities: np.ndarray | None = None, regularisation: float = 1e-9, min_amplitude: float = 1e-3) -> Dmp:
+        velocities: np.ndarray | None = None, regularisation: float = 1e-9,
+        min_amplitude: float = 1e-3) -> Dmp:
     """Fit DMPs to a sampled joint trajectory.
 
     Args:
@@ -448,7 +454,8 @@ def fit(positions: np.ndarray, times: np.ndarray, joint_names: list[str] | None 
     times = np.asarray(times, dtype=float) - float(times[0])
     n, n_joints = positions.shape
     if len(times) != n or n < 4:
-        raise OptionError(f"a DMP fit needs at least 4 samples with one time each (got {n} samples, {len(times)} times)")
+        raise OptionError("a DMP fit needs at least 4 samples with one time each "
+                          f"(got {n} samples, {len(times)} times)")
     if not np.all(np.isfinite(positions)):
         raise OptionError("a DMP fit needs finite joint positions")
     if method not in ("batch", "lwr"):

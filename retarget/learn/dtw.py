@@ -52,16 +52,3 @@ def dtw_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray | float:
     result = prev1[:, t_len]
     return float(result[0]) if single else result
 
-
-def dtw_distance_reference(a: np.ndarray, b: np.ndarray) -> float:
-    """The same distance by the plain double loop (for tests; O(T S) Python steps)."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    t_len, s_len = len(a), len(b)
-    acc = np.full((t_len + 1, s_len + 1), np.inf)
-    acc[0, 0] = 0.0
-    for i in range(1, t_len + 1):
-        for j in range(1, s_len + 1):
-            c = float(np.linalg.norm(a[i - 1] - b[j - 1]))
-            acc[i, j] = c + min(acc[i - 1, j], acc[i, j - 1], acc[i - 1, j - 1])
-    return float(acc[t_len, s_len])

@@ -53,7 +53,8 @@ class PibbOptions:
 
     def __post_init__(self):
         if self.n_updates < 0 or self.n_samples < 2:
-            raise OptionError(f"PI^BB needs n_updates >= 0 and n_samples >= 2 (got {self.n_updates}, {self.n_samples})")
+            raise OptionError("PI^BB needs n_updates >= 0 and n_samples >= 2 "
+                              f"(got {self.n_updates}, {self.n_samples})")
         if not self.eliteness > 0:
             raise OptionError(f"PI^BB eliteness h must be > 0, got {self.eliteness}")
         if not 0.0 <= self.covariance_rate <= 1.0:
@@ -97,11 +98,15 @@ class History:
 
     def updates_to(self, threshold: float) -> int | None:
         """First update index whose mean cost is <= threshold and stays so, or None."""
-        ok = self.mean_costs <= threshold
-        for u in range(len(ok)):
-            if ok[u:].all():
-                return u
-        return None
+        return first_lasting(self.mean_costs <= threshold)
+
+
+def first_lasting(ok: np.ndarray) -> int | None:
+    """The first index u of a bool sequence (U,) from which every entry is True, or None."""
+    for u in range(len(ok)):
+        if ok[u:].all():
+            return u
+    return None
 
 
 def probabilities(costs: np.ndarray, eliteness: float = 10.0) -> np.ndarray:
@@ -138,9 +143,8 @@ def update(mean: np.ndarray, covariance: np.ndarray, samples: np.ndarray, costs:
 
 
 def covariance_root(covariance: np.ndarray) -> np.ndarray:
-    """A square root L (P, P) with L L^T = covariance (P, P): the Cholesky factor (about 10 times
-    faster than an eigen-decomposition at P = 378), or, where the covariance is only semi-definite,
-    the symmetric root from its eigen-decomposition."""
+    """A square root L (P, P) with L L^T = covariance (P, P): the Cholesky factor, or, where the
+    covariance is only semi-definite, the symmetric root from its eigen-decomposition."""
     try:
         return np.linalg.cholesky(covariance)
     except np.linalg.LinAlgError:
@@ -163,6 +167,71 @@ def sample(mean: np.ndarray, covariance: np.ndarray, n: int, rng: np.random.Gene
     return draws
 
 
+class _ScaledSpace:
+    """Coordinates x = (theta - theta0) / s on the parameters that explore (s > 0, the initial standard
+    deviations; the others stay at theta0). PI^BB is affine-equivariant, so the iterates in x are those
+    of the update in theta; the scaling only keeps the sampling (Cholesky) well conditioned when the
+    parameters' scales differ by many orders of magnitude.
+
+    Args:
+        theta0: (P,) the initial parameters; cov0: (P, P) their initial covariance.
+    """
+
+    def __init__(self, theta0: np.ndarray, cov0: np.ndarray):
+        self.theta0 = theta0
+        self.std = np.sqrt(np.maximum(np.diag(cov0), 0.0))          # (P,)
+        self.active = self.std > 0
+        self.s = self.std[self.active]                               # (A,)
+
+    def covariance(self, cov: np.ndarray) -> np.ndarray:
+        """(A, A) a covariance (P, P) of theta in x."""
+        return cov[np.ix_(self.active, self.active)] / np.outer(self.s, self.s)
+
+    def bound(self, bound: np.ndarray | None) -> np.ndarray | None:
+        """(A,) a bound (P,) on theta in x, or None."""
+        if bound is None:
+            return None
+        return (np.asarray(bound, dtype=float)[self.active] - self.theta0[self.active]) / self.s
+
+    def to_theta(self, xs: np.ndarray) -> np.ndarray:
+        """Parameter vectors (..., P) of points (..., A)."""
+        out = np.broadcast_to(self.theta0, xs.shape[:-1] + (len(self.theta0),)).copy()
+        out[..., self.active] += xs * self.s
+        return out
+
+    def full_covariance(self, c: np.ndarray) -> np.ndarray:
+        """(P, P) the covariance of theta of a covariance (A, A) in x."""
+        out = np.zeros((len(self.theta0), len(self.theta0)))
+        out[np.ix_(self.active, self.active)] = c * np.outer(self.s, self.s)
+        return out
+
+    def full_std(self, c: np.ndarray) -> np.ndarray:
+        """(P,) the standard deviations of theta of a covariance (A, A) in x."""
+        out = np.zeros(len(self.theta0))
+        out[self.active] = np.sqrt(np.maximum(np.diag(c), 0.0)) * self.s
+        return out
+
+
+def _history(means: list[np.ndarray], mean_costs: list[float], infos: list[dict[str, Any]],
+             sample_costs: list[np.ndarray], stds: list[np.ndarray]) -> History:
+    """The :class:`History` of the run so far (covariance unset)."""
+    spread = np.array(stds)
+    return History(means=np.array(means), mean_costs=np.array(mean_costs), mean_info=infos,
+                   sample_costs=np.array(sample_costs) if sample_costs else np.zeros((0, 0)),
+                   exploration=np.sqrt(np.mean(spread**2, axis=1)), stds=spread)
+
+
+def _start(mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """theta0 (P,) and the covariance as (P, P) (given as (P, P) or as (P,) variances), checked."""
+    theta0 = np.asarray(mean, dtype=float).copy()
+    cov0 = np.asarray(covariance, dtype=float)
+    cov0 = np.diag(cov0) if cov0.ndim == 1 else cov0.copy()
+    p_all = len(theta0)
+    if cov0.shape != (p_all, p_all):
+        raise OptionError(f"covariance must be ({p_all}, {p_all}), got {cov0.shape}")
+    return theta0, cov0
+
+
 def optimise(cost: BatchCost, mean: np.ndarray, covariance: np.ndarray, options: PibbOptions | None = None,
              rng: np.random.Generator | int | None = 0,
              evaluate_mean: Callable[[np.ndarray], tuple[float, dict[str, Any]]] | None = None,
@@ -182,33 +251,10 @@ def optimise(cost: BatchCost, mean: np.ndarray, covariance: np.ndarray, options:
     """
     opts = options or PibbOptions()
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    theta0 = np.asarray(mean, dtype=float).copy()
-    cov0 = np.asarray(covariance, dtype=float)
-    cov0 = np.diag(cov0) if cov0.ndim == 1 else cov0.copy()
-    p_all = len(theta0)
-    if cov0.shape != (p_all, p_all):
-        raise OptionError(f"covariance must be ({p_all}, {p_all}), got {cov0.shape}")
-    # Work in coordinates scaled by the initial standard deviations, x = (theta - theta0) / s, on the
-    # parameters that explore at all (s > 0; the others stay at theta0). PI^BB is affine-equivariant,
-    # so the iterates are those of the update in theta; the scaling only keeps the sampling
-    # (Cholesky) well conditioned when the parameters' scales differ by many orders of magnitude.
-    std = np.sqrt(np.maximum(np.diag(cov0), 0.0))
-    active = std > 0
-    s = std[active]
-    cov = cov0[np.ix_(active, active)] / np.outer(s, s)
-    x = np.zeros(int(active.sum()))
-    lower = None if opts.lower is None else (np.asarray(opts.lower, dtype=float)[active] - theta0[active]) / s
-    upper = None if opts.upper is None else (np.asarray(opts.upper, dtype=float)[active] - theta0[active]) / s
-
-    def to_theta(xs: np.ndarray) -> np.ndarray:
-        out = np.broadcast_to(theta0, xs.shape[:-1] + (p_all,)).copy()
-        out[..., active] += xs * s
-        return out
-
-    def full_covariance(c: np.ndarray) -> np.ndarray:
-        out = np.zeros((p_all, p_all))
-        out[np.ix_(active, active)] = c * np.outer(s, s)
-        return out
+    theta0, cov0 = _start(mean, covariance)
+    space = _ScaledSpace(theta0, cov0)
+    x, cov = np.zeros(int(space.active.sum())), space.covariance(cov0)
+    lower, upper = space.bound(opts.lower), space.bound(opts.upper)
 
     def judge(th: np.ndarray) -> tuple[float, dict[str, Any]]:
         if evaluate_mean is not None:
@@ -217,34 +263,26 @@ def optimise(cost: BatchCost, mean: np.ndarray, covariance: np.ndarray, options:
         return float(np.asarray(cost(th[None]))[0]), {}
 
     c0, i0 = judge(theta0)
-    means, mean_costs, infos = [theta0.copy()], [c0], [i0]
-    sample_costs = []
-    stds = [std.copy()]
-    history = History(means=np.array(means), mean_costs=np.array(mean_costs), mean_info=infos,
-                      exploration=np.sqrt(np.mean(np.array(stds) ** 2, axis=1)), stds=np.array(stds), covariance=cov0)
+    means, mean_costs, infos, sample_costs, stds = [theta0.copy()], [c0], [i0], [], [space.std.copy()]
+    history = _history(means, mean_costs, infos, sample_costs, stds)
     for u in range(1, opts.n_updates + 1):
         draws = sample(x, cov, opts.n_samples, gen, lower, upper)
-        costs = np.asarray(cost(to_theta(draws)), dtype=float)
+        costs = np.asarray(cost(space.to_theta(draws)), dtype=float)
         if costs.shape != (opts.n_samples,):
             raise OptionError(f"the batched cost returned shape {costs.shape}, expected ({opts.n_samples},)")
         step = update(x, cov, draws, costs, opts.eliteness, opts.covariance_rate, opts.diagonal)
         x, cov = step.mean, step.covariance
-        theta = to_theta(x)
+        theta = space.to_theta(x)
         c, info = judge(theta)
         means.append(theta)
         mean_costs.append(c)
         infos.append(info)
         sample_costs.append(costs)
-        now = np.zeros(p_all)
-        now[active] = np.sqrt(np.maximum(np.diag(cov), 0.0)) * s
-        stds.append(now)
-        spread = np.array(stds)
-        history = History(means=np.array(means), mean_costs=np.array(mean_costs), mean_info=infos,
-                          sample_costs=np.array(sample_costs), exploration=np.sqrt(np.mean(spread**2, axis=1)),
-                          stds=spread)
+        stds.append(space.full_std(cov))
+        history = _history(means, mean_costs, infos, sample_costs, stds)
         if callback is not None:
             callback(u, history)
-    history.covariance = full_covariance(cov)
+    history.covariance = space.full_covariance(cov)
     return history
 
 

@@ -1,7 +1,7 @@
 """Figures of a learning run (paper figures 5 and 6) and of a weight sweep (figure 11), as PNG files.
 
 Every function takes plain data (a :class:`retarget.learn.pibb.History` whose ``mean_info`` holds the figures
-of :meth:`retarget.learn.reach.ReachingTask.report`, or sweep rows), draws with matplotlib's non-interactive
+of :func:`retarget.learn.evaluation.figures`, or sweep rows), draws with matplotlib's non-interactive
 Agg backend and writes the file atomically.
 """
 
@@ -14,14 +14,15 @@ from typing import Any
 
 import numpy as np
 
-from retarget.learn.cost import TERMS
 from retarget.files import atomic_write_bytes
+from retarget.learn.cost import TERMS
 
 _LABELS = {"stab": "stability", "pos": "position", "ori": "orientation", "traj": "trajectory (DTW)",
            "acc": "acceleration", "limit": "joint limits"}
 
 
 def _figure(rows: int, cols: int, size: tuple[float, float]):
+    # matplotlib takes about 0.4 s to import: loaded when a figure is drawn, not with the command line
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -59,16 +60,20 @@ def plot_learning(history, path: str | Path, title: str = "") -> Path:
         a.set_yscale("log")
     a.set(xlabel="update", ylabel="cost of the mean (weighted, -)", title="(a) learning curve")
     a.legend(fontsize=8)
-    ax[0, 1].plot(updates, _series(infos, "zmp_centre_distance_mm"), color="tab:blue", label="mean over the motion")
-    ax[0, 1].plot(updates, _series(infos, "zmp_margin_min_mm"), color="tab:red", ls="--", label="min margin to the border")
+    ax[0, 1].plot(updates, _series(infos, "zmp_centre_distance_mm"), color="tab:blue",
+                  label="mean over the motion")
+    ax[0, 1].plot(updates, _series(infos, "zmp_margin_min_mm"), color="tab:red", ls="--",
+                  label="min margin to the border")
     ax[0, 1].axhline(0.0, color="grey", lw=0.8)
-    ax[0, 1].set(xlabel="update", ylabel="ZMP distance (mm)", title="(b) ZMP: distance from the polygon centre")
+    ax[0, 1].set(xlabel="update", ylabel="ZMP distance (mm)",
+                 title="(b) ZMP: distance from the polygon centre")
     ax[0, 1].legend(fontsize=8)
     ax[1, 0].plot(updates, _series(infos, "position_error_mm"), color="tab:green")
     ax[1, 0].set(xlabel="update", ylabel="position error (mm)", title="(c) final effector position error")
     ax[1, 0].set_yscale("log")
     ax[1, 1].plot(updates, _series(infos, "orientation_error_rad"), color="tab:purple")
-    ax[1, 1].set(xlabel="update", ylabel="orientation error (rad)", title="(d) final effector orientation error")
+    ax[1, 1].set(xlabel="update", ylabel="orientation error (rad)",
+                 title="(d) final effector orientation error")
     ax[1, 1].set_yscale("log")
     for a in ax.ravel():
         a.grid(True, alpha=0.3)
@@ -77,9 +82,10 @@ def plot_learning(history, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def plot_motion(polygon: np.ndarray, centre: np.ndarray, zmps: dict[str, np.ndarray], paths: dict[str, np.ndarray],
-                goal: np.ndarray, path: str | Path, title: str = "") -> Path:
-    """Figure 6: (a) ZMP paths (N, 2) in the support polygon (top view), (b) effector paths (N, 3) with the goal.
+def plot_motion(polygon: np.ndarray, centre: np.ndarray, zmps: dict[str, np.ndarray],
+                paths: dict[str, np.ndarray], goal: np.ndarray, path: str | Path, title: str = "") -> Path:
+    """Figure 6: (a) ZMP paths (N, 2) in the support polygon (top view), (b) effector paths (N, 3) with the
+    goal.
 
     Args:
         polygon: (K, 2) m; centre: (2,) m; zmps, paths: label -> path; goal: (3,) m.

@@ -18,10 +18,12 @@ from typing import Any
 
 import numpy as np
 
+from ik.robot import load_robot
+from retarget.errors import OptionError
 from retarget.learn.cost import TERMS, CostWeights
 from retarget.learn.pibb import PibbOptions
-from retarget.learn.reach import ReachOptions
-from retarget.errors import OptionError
+from retarget.learn.reach import ReachingTask, ReachOptions, learn_reach
+from retarget.trajectory import load_trajectory
 
 
 def parse_values(text: str) -> list[float]:
@@ -67,18 +69,16 @@ def grid(base: CostWeights, axes: dict[str, list[float]]) -> list[CostWeights]:
         if name not in TERMS:
             raise OptionError(f"cannot sweep {name!r}: the weights are {', '.join(TERMS)}")
     names = list(axes)
-    return [replace(base, **dict(zip(names, combo, strict=True))) for combo in itertools.product(*axes.values())]
+    combos = itertools.product(*axes.values())
+    return [replace(base, **dict(zip(names, combo, strict=True))) for combo in combos]
 
 
 def run_one(run: SweepRun) -> dict[str, Any]:
     """Learn one grid point and summarise it (runs in a worker process)."""
-    import retarget
-    from ik.robot import load_robot
-    from retarget.learn.reach import ReachingTask, learn_reach
-
     robot = load_robot(run.robot)
-    demo = retarget.load_trajectory(run.demo)
-    task = ReachingTask(robot, demo, run.goal_position, run.goal_orientation, run.options, goal_offset=run.goal_offset)
+    demo = load_trajectory(run.demo)
+    task = ReachingTask(robot, demo, run.goal_position, run.goal_orientation, run.options,
+                        goal_offset=run.goal_offset)
     result = learn_reach(task, run.pibb, seed=run.seed, warm_start=run.warm_start)
     infos = result.history.mean_info[-run.tail:]
     tail: dict[str, Any] = {key: float(np.mean([i[key] for i in infos])) for key in
@@ -110,8 +110,9 @@ def run_sweep(runs: list[SweepRun], jobs: int | None = None, progress=None) -> l
     return sorted(rows, key=lambda r: r["index"])
 
 
-def make_runs(demo: str | Path, robot: str, options: ReachOptions, pibb: PibbOptions, axes: dict[str, list[float]],
-              seeds: list[int], goal_offset=None, goal_position=None, goal_orientation=None,
+def make_runs(demo: str | Path, robot: str, options: ReachOptions, pibb: PibbOptions,
+              axes: dict[str, list[float]], seeds: list[int], goal_offset=None, goal_position=None,
+              goal_orientation=None,
               tail: int = 50, warm_start: bool = True) -> list[SweepRun]:
     """The grid's runs: every weight combination x every seed."""
     if (goal_offset is None) == (goal_position is None):
@@ -123,7 +124,8 @@ def make_runs(demo: str | Path, robot: str, options: ReachOptions, pibb: PibbOpt
                 index=len(runs), demo=str(demo), robot=robot,
                 goal_offset=None if goal_offset is None else tuple(float(v) for v in goal_offset),
                 goal_position=None if goal_position is None else tuple(float(v) for v in goal_position),
-                goal_orientation=None if goal_orientation is None else tuple(float(v) for v in goal_orientation),
+                goal_orientation=(None if goal_orientation is None
+                                  else tuple(float(v) for v in goal_orientation)),
                 options=replace(options, weights=weights), pibb=pibb, seed=int(seed),
                 tail=max(1, min(tail, pibb.n_updates + 1)), warm_start=warm_start))
     return runs

@@ -16,6 +16,8 @@ import sys
 from retarget.cli.arguments import non_negative_float as _non_negative
 from retarget.cli.arguments import positive_float as _positive
 from retarget.errors import RetargetError
+from retarget.physics import BACKEND_HINT
+from retarget.trajectory import load_trajectory
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -26,28 +28,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trajectory", help="trajectory file (NPZ or CSV) written by retarget convert")
     parser.add_argument("--robot", help="bundled robot (talos, g1); default: the one the trajectory names")
     parser.add_argument("--mjcf", metavar="PATH",
-                        help="simulate this MuJoCo model of the robot instead of its URDF (joint names must match)")
+                        help="simulate this MuJoCo model of the robot instead of its URDF "
+                             "(joint names must match)")
     parser.add_argument("--effort-from", metavar="URDF",
                         help="take the joint torque limits from this URDF (example-robot-data:... allowed), "
                              "e.g. example-robot-data:talos_data/robots/talos_full_v2.urdf")
     parser.add_argument("--self-collision", action="store_true",
-                        help="keep the MJCF's collisions between robot parts (off: only feet and floor matter)")
-    parser.add_argument("--settle", type=_non_negative, default=0.5, help="seconds holding frame 0 first (0.5)")
-    parser.add_argument("--hold", type=_non_negative, default=1.0, help="seconds holding the last frame (1.0)")
-    parser.add_argument("--friction", type=_positive, default=1.0, help="sole-floor friction coefficient (1.0)")
-    parser.add_argument("--slip-limit", type=_positive, default=5.0, help="foot slip (mm) that fails the check (5)")
-    parser.add_argument("--video", metavar="OUT.mp4", help="render the run to this MP4 (needs offscreen OpenGL)")
+                        help="keep the MJCF's collisions between robot parts "
+                             "(off: only feet and floor matter)")
+    parser.add_argument("--settle", type=_non_negative, default=0.5,
+                        help="seconds holding frame 0 first (0.5)")
+    parser.add_argument("--hold", type=_non_negative, default=1.0,
+                        help="seconds holding the last frame (1.0)")
+    parser.add_argument("--friction", type=_positive, default=1.0,
+                        help="sole-floor friction coefficient (1.0)")
+    parser.add_argument("--slip-limit", type=_positive, default=5.0,
+                        help="foot slip (mm) that fails the check (5)")
+    parser.add_argument("--video", metavar="OUT.mp4",
+                        help="render the run to this MP4 (needs offscreen OpenGL)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``retarget simulate``: 0 passed, 1 fell or slipped; RetargetError for usage errors."""
-    if args.video and not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY") and "mujoco" not in sys.modules:
+    headless = not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY")
+    if args.video and headless and "mujoco" not in sys.modules:
         os.environ["MUJOCO_GL"] = "egl"  # headless: EGL, chosen before MuJoCo is first imported
     _import_mujoco()
+    # these import MuJoCo, which reads MUJOCO_GL at import: only after it was chosen above
     from retarget.physics.model import PhysicsOptions, efforts_from_urdf
     from retarget.physics.simulate import SimulationOptions, resolve_robot, simulate
-    from retarget.trajectory import load_trajectory
 
     trajectory = load_trajectory(args.trajectory)
     robot = resolve_robot(trajectory, args.robot)
@@ -56,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
         efforts = {k: v for k, v in efforts_from_urdf(args.effort_from).items() if k in robot.joint_names}
     options = SimulationOptions(
         settle=args.settle, hold=args.hold, slip_limit_mm=args.slip_limit,
-        physics=PhysicsOptions(friction=args.friction, effort_limits=efforts, self_collision=args.self_collision))
+        physics=PhysicsOptions(friction=args.friction, effort_limits=efforts,
+                               self_collision=args.self_collision))
     report = simulate(trajectory, robot, mjcf=args.mjcf, options=options, video=args.video)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
@@ -68,12 +79,10 @@ def run(args: argparse.Namespace) -> int:
 def _import_mujoco() -> None:
     """Import MuJoCo, turning a broken OpenGL selection (MUJOCO_GL naming a missing library) into one line."""
     try:
-        import mujoco  # noqa: F401
+        import mujoco  # noqa: F401  (here, not at the top: after MUJOCO_GL is chosen, errors as one line)
     except ImportError as exc:
         raise RetargetError(f"cannot import MuJoCo ({exc}); install it with `pip install mujoco`") from None
     except Exception as exc:  # PyOpenGL fails inside mujoco's import when MUJOCO_GL names a missing backend
-        from retarget.physics import BACKEND_HINT
-
         raise RetargetError(f"cannot load MuJoCo with MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r} "
                             f"({type(exc).__name__}: {exc}); {BACKEND_HINT}") from None
 
@@ -92,16 +101,17 @@ def format_report(report, video: str | None = None) -> str:
     lines = [
         f"physics     {verdict}: {outcome}",
         f"robot       {report.robot}, model {report.model}",
-        f"trajectory  {report.frames} frames ({report.duration_s:.2f} s); simulated {report.simulated_s:.2f} s "
-        f"at {1 / report.timestep_s:.0f} Hz in {report.wall_s:.1f} s",
-        f"foot slip   max {report.slip_mm:.2f} mm (left {report.slip_left_mm:.2f}, right {report.slip_right_mm:.2f}; "
-        f"limit {report.slip_limit_mm:g} mm)",
+        f"trajectory  {report.frames} frames ({report.duration_s:.2f} s); "
+        f"simulated {report.simulated_s:.2f} s at {1 / report.timestep_s:.0f} Hz in {report.wall_s:.1f} s",
+        f"foot slip   max {report.slip_mm:.2f} mm (left {report.slip_left_mm:.2f}, "
+        f"right {report.slip_right_mm:.2f}; limit {report.slip_limit_mm:g} mm)",
         f"CoP         margin to the support polygon min {_mm(report.cop_margin_min_mm)}, mean "
         f"{_mm(report.cop_margin_mean_mm)} (reference ZMP min {_mm(report.reference_zmp_margin_min_mm)})",
         f"tracking    rms {report.tracking_rms_deg:.2f} deg, max {report.tracking_max_deg:.2f} deg "
         f"({report.tracking_worst_joint})",
-        f"torque      max {100 * report.torque_use_max:.0f}% of the limit applied, {100 * report.torque_demand_max:.0f}% "
-        f"asked ({report.torque_worst_joint}); saturated {100 * report.torque_saturated_fraction:.1f}% of the time",
+        f"torque      max {100 * report.torque_use_max:.0f}% of the limit applied, "
+        f"{100 * report.torque_demand_max:.0f}% asked ({report.torque_worst_joint}); "
+        f"saturated {100 * report.torque_saturated_fraction:.1f}% of the time",
     ]
     lines += [f"note        {n}" for n in report.notes]
     if video:
@@ -110,7 +120,7 @@ def format_report(report, video: str | None = None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m retarget.physics.cli``), for use before the lead wires the command."""
+    """Stand-alone entry point (``python -m retarget.physics.cli``)."""
     parser = argparse.ArgumentParser(prog="retarget simulate", description="Put a trajectory through MuJoCo: "
                                      "does the robot stay up on its own feet?")
     add_arguments(parser)

@@ -10,11 +10,8 @@ then integrated implicitly (``implicitfast``), which keeps the servo stable at 1
 wrist and gripper joints. The floating base has no actuator.
 
 Gains come from the effort limit: ``kp = effort / saturation_angle`` (the error at which the P
-term alone reaches the limit), ``kd = kp * damping_time``. The defaults (0.1 rad, 0.01 s; TALOS knee:
-3000 N m/rad, 30 N m s/rad) were chosen on the real clips: stiffer servos fight the small
-differences between the simulated and the reference stance (soft contacts, sinking) with internal
-forces between the feet, which unload one foot and let it slide; softer ones track worse. With
-them, the contact forces follow the feed-forward's sharing closely. The reference (q, v, tau_ff at the
+term alone reaches the limit), ``kd = kp * damping_time`` (defaults 0.1 rad and 0.01 s; TALOS knee:
+3000 N m/rad, 30 N m s/rad; why these: ``docs/physics.md``). The reference (q, v, tau_ff at the
 trajectory's frames) is interpolated linearly in time between frames (:class:`Reference`).
 """
 
@@ -50,7 +47,8 @@ def configure_actuators(model: mujoco.MjModel, actuators: np.ndarray, kp: np.nda
     model.actuator_biasprm[actuators, :3] = np.stack([np.zeros_like(kp), -kp, -kd], axis=1)
 
 
-def command(q_ref: np.ndarray, v_ref: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+def command(q_ref: np.ndarray, v_ref: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray,
+            kd: np.ndarray) -> np.ndarray:
     """Actuator command (J,) that realises the servo law (module docstring) for this reference."""
     return q_ref + (kd * v_ref + tau_ff) / kp
 

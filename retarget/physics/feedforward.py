@@ -1,4 +1,4 @@
-"""Feed-forward joint torques of a reference motion: inverse dynamics with the contact forces shared by the soles.
+"""Feed-forward joint torques of a reference motion: inverse dynamics, contact forces shared by the soles.
 
 For a floating-base robot standing on both soles, the equation of motion is
 ``M(q) a + h(q, v) = S^T tau + sum_s J_s(q)^T f_s``: Pinocchio's RNEA gives the left side
@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from proxsuite import proxqp
 
-from ik.robot import Robot
 from ik.dynamics import finite_difference_motion
+from ik.robot import Robot
 
 #: Friction coefficient assumed when sharing the forces (below the simulated one, for margin).
 SHARING_FRICTION = 0.6
@@ -67,8 +68,6 @@ def sole_wrenches(base_rows: np.ndarray, base_jacobians: list[np.ndarray], const
         base_jacobians: S arrays (6, 6), ``J_s[:, :6]``.
         constraints: S arrays (m_s, 6) from :func:`sole_constraints`.
     """
-    from proxsuite import proxqp
-
     n = 6 * len(base_jacobians)
     a = np.hstack([g.T for g in base_jacobians])  # (6, n)
     scale = max(1.0, float(np.linalg.norm(base_rows)))
@@ -106,7 +105,8 @@ def feedforward(robot: Robot, configurations: np.ndarray, fps: float, friction: 
     v, a = finite_difference_motion(model, configurations, fps)
     sides = ("left", "right")
     frames = [robot.sole_frame_ids[s] for s in sides]
-    constraints = [sole_constraints(robot.profile.soles[s].x, robot.profile.soles[s].y, friction) for s in sides]
+    soles = robot.profile.soles
+    constraints = [sole_constraints(soles[s].x, soles[s].y, friction) for s in sides]
     n = len(configurations)
     tau_ff = np.empty((n, robot.n_joints))
     wrenches = np.empty((n, 2, 6))

@@ -18,15 +18,17 @@ def tilt_between(up_a: np.ndarray, up_b: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(np.sum(up_a * up_b, axis=-1), -1.0, 1.0))
 
 
-def fall_index(base_height: np.ndarray, reference_height: np.ndarray, tilt: np.ndarray, other_contact: np.ndarray,
-               height_ratio: float, max_tilt: float) -> tuple[int | None, str | None]:
+def fall_index(base_height: np.ndarray, reference_height: np.ndarray, tilt: np.ndarray,
+               other_contact: np.ndarray, height_ratio: float,
+               max_tilt: float) -> tuple[int | None, str | None]:
     """First sample (and why) at which the robot has fallen, or (None, None).
 
     Fallen: the base below ``height_ratio`` of the reference height, or its z axis more than
     ``max_tilt`` (rad) away from the reference's, or robot geometry other than the feet on the floor.
     """
     conditions = (
-        (base_height < height_ratio * reference_height, f"base below {100 * height_ratio:.0f}% of the reference height"),
+        (base_height < height_ratio * reference_height,
+         f"base below {100 * height_ratio:.0f}% of the reference height"),
         (tilt > max_tilt, f"base tilted more than {np.degrees(max_tilt):.0f} deg from the reference"),
         (other_contact, "robot geometry other than the feet touched the floor"),
     )

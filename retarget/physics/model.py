@@ -28,7 +28,8 @@ model order]; MuJoCo's ``qpos`` is [base xyz, quaternion w, x, y, z, joints in i
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -59,9 +60,8 @@ class PhysicsOptions:
         timestep: integration step, s (1 kHz by default).
         friction: sliding friction coefficient of the sole-floor contact (URDF models).
         sole_thickness: height of the sole boxes (URDF models), m.
-        noslip_iterations: MuJoCo's no-slip solver passes. Its soft contacts otherwise let a loaded
-            foot creep (about 0.2 mm per second under a tangential force of 30% of the normal one);
-            with them, a sole moves only when friction is really exceeded.
+        noslip_iterations: MuJoCo's no-slip solver passes: with them, a loaded sole moves only when
+            friction is really exceeded (MuJoCo's soft contacts otherwise let it creep; ``docs/physics.md``).
         effort_limits: {joint: N m} replacing the model's joint torque limits (e.g. from another
             URDF: :func:`efforts_from_urdf`); None keeps the model's.
         self_collision: keep an MJCF's collisions between robot parts. Off by default: the
@@ -232,8 +232,9 @@ def from_mjcf(path: str | Path, robot: Robot, options: PhysicsOptions | None = N
                 geom.contype, geom.conaffinity = _FLOOR_BITS
     effort = {}
     for joint in spec.joints:
+        auto = joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO
         limited = joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-            joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and joint.actfrcrange[1] > joint.actfrcrange[0])
+            auto and joint.actfrcrange[1] > joint.actfrcrange[0])
         if joint.name in robot.joint_names and limited:
             effort[joint.name] = float(joint.actfrcrange[1])
     return _finish(spec, robot, options, f"mjcf:{path}", effort=effort)
@@ -246,10 +247,11 @@ def efforts_from_urdf(path: str | Path) -> dict[str, float]:
     Raises:
         InputError: the file cannot be read or has no effort limits.
     """
-    import xml.etree.ElementTree as ET
-
     text = str(path)
-    path = example_robot_data_dir() / text.split(":", 1)[1] if text.startswith("example-robot-data:") else Path(text)
+    if text.startswith("example-robot-data:"):
+        path = example_robot_data_dir() / text.split(":", 1)[1]
+    else:
+        path = Path(text)
     try:
         root = ET.parse(str(path)).getroot()
     except (OSError, ET.ParseError) as exc:
@@ -257,8 +259,8 @@ def efforts_from_urdf(path: str | Path) -> dict[str, float]:
     limits = {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")
-        if limit is not None and limit.get("effort") is not None and joint.get("type") in ("revolute", "continuous",
-                                                                                          "prismatic"):
+        moving = joint.get("type") in ("revolute", "continuous", "prismatic")
+        if limit is not None and limit.get("effort") is not None and moving:
             limits[joint.get("name")] = float(limit.get("effort"))
     if not limits:
         raise InputError(path, None, "no joint effort limits in this URDF")
@@ -351,8 +353,6 @@ def _finish(spec: mujoco.MjSpec, robot: Robot, options: PhysicsOptions, source: 
     profile_efforts = robot.profile.extra.get("effort_from")
     if not options.effort_limits and profile_efforts and source.startswith("urdf:"):
         # the profile names better torque limits than its URDF carries (TALOS: see data/robots/talos.yaml)
-        from dataclasses import replace
-
         options = replace(options, effort_limits={k: v for k, v in efforts_from_urdf(profile_efforts).items()
                                                   if k in robot.joint_names})
     if options.effort_limits:
@@ -388,7 +388,8 @@ def _finish(spec: mujoco.MjSpec, robot: Robot, options: PhysicsOptions, source: 
         raise ProfileError(f"{source}: the free joint is on body {model.body(base_body).name!r}, "
                            f"the URDF's root link is {root_link!r}")
     joint_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in robot.joint_names]
-    actuator_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{n}_servo") for n in robot.joint_names]
+    actuator_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{n}_servo")
+                    for n in robot.joint_names]
     floor = next(g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE
                  and model.geom_bodyid[g] == 0)
     sole_site = {side: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_sole_site")
@@ -477,6 +478,7 @@ def check_soles(pm: PhysicsModel, tolerance: float = SOLE_TOLERANCE) -> float:
         worst = max(worst, float(np.linalg.norm(pos - ref.translation)),
                     float(np.linalg.norm(rot - ref.rotation)) * 0.1)
     if worst > tolerance:
-        raise ProfileError(f"{pm.source}: its soles are {1000 * worst:.1f} mm from the URDF's at the standing "
-                           f"configuration (limit {1000 * tolerance:.0f} mm): the kinematics do not match")
+        raise ProfileError(f"{pm.source}: its soles are {1000 * worst:.1f} mm from the URDF's at the "
+                           f"standing configuration (limit {1000 * tolerance:.0f} mm): "
+                           "the kinematics do not match")
     return worst

@@ -27,11 +27,12 @@ import mujoco
 import numpy as np
 
 from ik.robot import Robot, load_robot
+from retarget.errors import OptionError, ProfileError
 from retarget.physics import metrics
 from retarget.physics.controller import Reference, ServoGains, command, configure_actuators, servo_torque
 from retarget.physics.feedforward import feedforward
 from retarget.physics.model import PhysicsModel, PhysicsOptions, from_mjcf, from_urdf
-from retarget.errors import OptionError, ProfileError
+from retarget.physics.video import VideoRecorder
 from retarget.trajectory import Trajectory
 from stabiliser.support import signed_distance
 
@@ -125,7 +126,8 @@ def resolve_robot(trajectory: Trajectory, robot: str | Robot | None) -> Robot:
     return load_robot(name)
 
 
-def build_model(robot: Robot, mjcf: str | Path | None = None, options: PhysicsOptions | None = None) -> PhysicsModel:
+def build_model(robot: Robot, mjcf: str | Path | None = None,
+                options: PhysicsOptions | None = None) -> PhysicsModel:
     """The MuJoCo model: the robot's URDF, or a user's MJCF."""
     return from_mjcf(mjcf, robot, options) if mjcf is not None else from_urdf(robot, options)
 
@@ -135,9 +137,11 @@ def _reordered(trajectory: Trajectory, robot: Robot) -> np.ndarray:
     names = list(trajectory.joint_names)
     missing = [n for n in robot.joint_names if n not in names]
     if missing:
-        raise ProfileError(f"the trajectory lacks joints {missing[:6]} of {robot.name} (is it for another robot?)")
+        raise ProfileError(f"the trajectory lacks joints {missing[:6]} of {robot.name} "
+                           "(is it for another robot?)")
     order = [names.index(n) for n in robot.joint_names]
-    return np.hstack([trajectory.base_position, trajectory.base_orientation, trajectory.joint_positions[:, order]])
+    return np.hstack([trajectory.base_position, trajectory.base_orientation,
+                      trajectory.joint_positions[:, order]])
 
 
 def _rotation_z_axes(quaternions: np.ndarray) -> np.ndarray:
@@ -172,6 +176,258 @@ class Recording:
     sole_yaw_moment: np.ndarray | None = None
 
 
+@dataclass
+class _Samples:
+    """Everything recorded at each of T physics steps (preallocated for the whole run).
+
+    As :class:`Recording`, plus: up (T, 3) the base's z axis (world); sole_rotation (T, S, 3, 3)
+    (world); other_contact (T,) robot geometry other than the soles on the floor; reference_height
+    (T,) m and reference_up (T, 3): the reference base's height and z axis at the frame being played.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    q_ref: np.ndarray
+    applied: np.ndarray
+    demanded: np.ndarray
+    base: np.ndarray
+    up: np.ndarray
+    sole_position: np.ndarray
+    sole_rotation: np.ndarray
+    sole_force: np.ndarray
+    sole_force_world: np.ndarray
+    sole_yaw_moment: np.ndarray
+    wrench: np.ndarray
+    other_contact: np.ndarray
+    reference_height: np.ndarray
+    reference_up: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, n_joints: int, n_soles: int) -> _Samples:
+        joints = np.empty((n, n_joints))
+        return cls(t=np.empty(n), q=joints, q_ref=np.empty_like(joints), applied=np.empty_like(joints),
+                   demanded=np.empty_like(joints), base=np.empty((n, 3)), up=np.empty((n, 3)),
+                   sole_position=np.empty((n, n_soles, 3)), sole_rotation=np.empty((n, n_soles, 3, 3)),
+                   sole_force=np.zeros((n, n_soles)), sole_force_world=np.zeros((n, n_soles, 3)),
+                   sole_yaw_moment=np.zeros((n, n_soles)), wrench=np.zeros((n, 6)),
+                   other_contact=np.zeros(n, dtype=bool), reference_height=np.empty(n),
+                   reference_up=np.empty((n, 3)))
+
+    def recording(self, n: int, joint_names: list[str]) -> Recording:
+        """The first n samples as a :class:`Recording`."""
+        sl = slice(0, n)
+        return Recording(t=self.t[sl], q=self.q[sl], q_ref=self.q_ref[sl], applied=self.applied[sl],
+                         demanded=self.demanded[sl], base=self.base[sl], sole_position=self.sole_position[sl],
+                         sole_force=self.sole_force[sl], wrench=self.wrench[sl],
+                         joint_names=list(joint_names),
+                         sole_force_world=self.sole_force_world[sl], sole_yaw_moment=self.sole_yaw_moment[sl])
+
+
+class _Run:
+    """One run of the check: the reference it plays (servo gains, feed-forward), the MuJoCo state,
+    the phases (module docstring) and the samples it records.
+
+    Args:
+        pm: the physics model; trajectory: the reference; configurations: (N, 7 + J) its
+        configurations with the joints in the robot's order; options: the check's settings.
+    """
+
+    def __init__(self, pm: PhysicsModel, trajectory: Trajectory, configurations: np.ndarray,
+                 options: SimulationOptions):
+        self.pm, self.options, self.fps = pm, options, trajectory.fps
+        model = self.model = pm.model
+        robot = pm.robot
+        self.kp, self.kd = options.gains.gains(pm.effort_limit)
+        configure_actuators(model, pm.actuator_index, self.kp, self.kd)
+        damping = model.dof_damping[pm.dof_index].copy()
+        tau_ff, _, self.residual = feedforward(robot, configurations, trajectory.fps, damping=damping)
+        joint_q = self.joint_q = configurations[:, 7:]
+        if len(joint_q) > 1:
+            joint_v = np.gradient(joint_q, 1.0 / trajectory.fps, axis=0)
+        else:
+            joint_v = np.zeros_like(joint_q)
+        self.reference = Reference(trajectory.fps, joint_q, joint_v, tau_ff)
+        self.static_first = feedforward(robot, configurations[:1], trajectory.fps)[0][0]
+        self.static_last = feedforward(robot, configurations[-1:], trajectory.fps)[0][0]
+        self.ref_up = _rotation_z_axes(configurations[:, 3:7])
+        self.ref_height = configurations[:, 2]
+
+        self.data = mujoco.MjData(model)
+        self.data.qpos[:] = pm.qpos(configurations[0])
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(model, self.data)
+
+        self.dt = dt = model.opt.timestep
+        self.n_settle = int(round(options.settle / dt))
+        self.n_play = int(round(self.reference.duration / dt))
+        n_total = self.n_settle + self.n_play + int(round(options.hold / dt)) + 1
+        self.weight = float(model.body_subtreemass[pm.base_body]) * GRAVITY
+        self.sides = list(pm.sole_site)
+        self.corners_local = np.stack([robot.profile.soles[s].corners() for s in self.sides])  # (S, 4, 3)
+        self.foot_geoms = {g: i for i, s in enumerate(self.sides) for g in pm.sole_geoms[s]}
+        self.fall_tilt = np.radians(options.fall_tilt_deg)
+        self.samples = _Samples.empty(n_total, len(pm.joint_names), len(self.sides))
+        self.steps = 0
+        self._force6 = np.zeros(6)
+
+    def _reference_at(self, step: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_ref, v_ref, tau_ff) (J,) at physics step ``step``, time t (s): settle, play or hold."""
+        if t < 0:
+            return self.joint_q[0], np.zeros_like(self.joint_q[0]), self.static_first
+        if step <= self.n_settle + self.n_play:
+            return self.reference.at(t)
+        return self.joint_q[-1], np.zeros_like(self.joint_q[-1]), self.static_last
+
+    def _record_state(self, step: int, t: float, q_ref: np.ndarray, v_ref: np.ndarray,
+                      ff: np.ndarray) -> None:
+        """Record the state the command acts on, and the reference frame being played."""
+        pm, data, rec = self.pm, self.data, self.samples
+        frame = min(max(int(round(t * self.fps)), 0), len(self.joint_q) - 1)
+        q = data.qpos[pm.qpos_index]
+        v = data.qvel[pm.dof_index]
+        rec.t[step] = t
+        rec.q[step] = q
+        rec.q_ref[step] = q_ref
+        rec.demanded[step] = servo_torque(q, v, q_ref, v_ref, ff, self.kp, self.kd)
+        rec.base[step] = data.xpos[pm.base_body]
+        rec.up[step] = data.xmat[pm.base_body].reshape(3, 3)[:, 2]
+        rec.reference_height[step] = self.ref_height[frame]
+        rec.reference_up[step] = self.ref_up[frame]
+        for i, s in enumerate(self.sides):
+            rec.sole_position[step, i] = data.site_xpos[pm.sole_site[s]]
+            rec.sole_rotation[step, i] = data.site_xmat[pm.sole_site[s]].reshape(3, 3)
+
+    def _record_contacts(self, step: int) -> None:
+        """Record the floor's contact forces on the robot: total wrench, per-sole force and yaw moment."""
+        pm, data, rec = self.pm, self.data, self.samples
+        wrench = rec.wrench[step]
+        for c in range(data.ncon):
+            contact = data.contact[c]
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            if pm.floor_geom not in (g1, g2):
+                continue
+            other = g2 if g1 == pm.floor_geom else g1
+            side = self.foot_geoms.get(other)
+            if side is None:
+                rec.other_contact[step] = True
+                continue
+            mujoco.mj_contactForce(self.model, data, c, self._force6)
+            frame_rows = contact.frame.reshape(3, 3)
+            f_world = frame_rows.T @ self._force6[:3]
+            if other == g1:  # the force acts on geom2 from geom1; we want the floor on the foot
+                f_world = -f_world
+            wrench[:3] += f_world
+            wrench[3:] += np.cross(contact.pos, f_world)
+            rec.sole_force[step, side] += f_world[2]
+            rec.sole_force_world[step, side] += f_world
+            arm = contact.pos - rec.sole_position[step, side]
+            rec.sole_yaw_moment[step, side] += arm[0] * f_world[1] - arm[1] * f_world[0]
+
+    def _fallen(self, step: int) -> bool:
+        """Whether the robot has fallen at ``step`` (base too low or tilted, or other geometry on the
+        floor)."""
+        rec, options = self.samples, self.options
+        tilt = metrics.tilt_between(rec.up[step:step + 1], rec.reference_up[step:step + 1])[0]
+        low = rec.base[step, 2] < options.fall_height_ratio * rec.reference_height[step]
+        touched = rec.other_contact[max(0, step - 9):step + 1].any()
+        return bool(low or tilt > self.fall_tilt or touched)
+
+    def play(self, recorder: VideoRecorder | None = None) -> None:
+        """Step the physics through settle, play and hold (stopping after a fall), recording every
+        step and, with a recorder, video frames (which also run ``after_fall`` s past a fall)."""
+        pm, data, options = self.pm, self.data, self.options
+        video_period = 1.0 / recorder.fps if recorder is not None else None
+        next_frame_time = -options.settle
+        fall_step = None
+        try:
+            for step in range(len(self.samples.t)):
+                t = (step - self.n_settle) * self.dt
+                q_ref, v_ref, ff = self._reference_at(step, t)
+                data.ctrl[pm.actuator_index] = command(q_ref, v_ref, ff, self.kp, self.kd)
+                self._record_state(step, t, q_ref, v_ref, ff)
+                self._record_contacts(step)
+                if recorder is not None and t >= next_frame_time - 1e-9:
+                    recorder.capture(data)
+                    next_frame_time += video_period
+                mujoco.mj_step(self.model, data)
+                self.samples.applied[step] = data.actuator_force[pm.actuator_index]
+                self.steps = step + 1
+                if fall_step is None and step % 10 == 0 and self._fallen(step):
+                    fall_step = step
+                if fall_step is not None and (recorder is None
+                                              or step - fall_step >= options.after_fall / self.dt):
+                    break
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
+        if recorder is not None:
+            recorder.close()
+
+
+def _cop_margin(run: _Run, judged: slice, playing: np.ndarray) -> tuple[float | None, float | None]:
+    """Min and mean (mm) of the centre of pressure's margin to the support polygon of the loaded soles,
+    the CoP averaged over blocks of ``cop_block`` steps during play and hold; None without a reading."""
+    rec, options = run.samples, run.options
+    play_idx = np.flatnonzero(playing)
+    if not len(play_idx):
+        return None, None
+    block = options.cop_block
+    w = metrics.block_mean(rec.wrench[play_idx], block)
+    # the polygon: every sole that carries any load in the block (the CoP is then inside it
+    # whenever physics holds; its margin says how near the robot is to tipping)
+    loaded = rec.sole_force[judged][play_idx] > LOADED
+    contact_b = metrics.block_mean(loaded.astype(float), block) > 0.0
+    pos_b = metrics.block_mean(rec.sole_position[play_idx], block)
+    rot_b = rec.sole_rotation[play_idx][::block]
+    corners = np.einsum("bsij,skj->bski", rot_b, run.corners_local) + pos_b[:, :, None, :]
+    _, margin = metrics.cop_margins(w, corners, contact_b, min_force=options.contact_fraction * run.weight)
+    if not np.isfinite(margin).any():
+        return None, None
+    return 1000 * float(np.nanmin(margin)), 1000 * float(np.nanmean(margin))
+
+
+def _judge(run: _Run, trajectory: Trajectory) -> dict[str, Any]:
+    """The figures of a run (fields of :class:`SimulationReport`), from the samples up to a fall."""
+    rec, options, pm = run.samples, run.options, run.pm
+    sl = slice(0, run.steps)
+    fall, reason = metrics.fall_index(rec.base[sl, 2], rec.reference_height[sl],
+                                      metrics.tilt_between(rec.up[sl], rec.reference_up[sl]),
+                                      rec.other_contact[sl], options.fall_height_ratio, run.fall_tilt)
+    judged = slice(0, fall if fall is not None else run.steps)
+    in_contact = rec.sole_force[judged] > options.contact_fraction * run.weight
+    playing = rec.t[judged] >= 0.0
+    slips = [metrics.slip(rec.sole_position[judged, i], in_contact[:, i] & playing)
+             for i in range(len(run.sides))]
+    cop_min, cop_mean = _cop_margin(run, judged, playing)
+    rms, worst_err, worst_joint = metrics.tracking_error(rec.q[judged][playing], rec.q_ref[judged][playing])
+    torque = metrics.torque_use(rec.applied[judged], rec.demanded[judged], pm.effort_limit)
+    ref_margin = None
+    if len(trajectory.support_polygon) >= 3:
+        ref_margin = 1000 * float(signed_distance(trajectory.zmp, trajectory.support_polygon).min())
+    fell = fall is not None
+    slip_mm = 1000 * max(slips)
+    notes = []
+    if torque["saturated_fraction"] > 0:
+        notes.append(f"{pm.joint_names[torque['worst_joint']]} asked for {torque['demanded_max']:.2f}"
+                     f" x its {pm.effort_limit[torque['worst_joint']]:.3g} N m limit")
+    if float(np.abs(run.residual).max()) > 0.05 * run.weight:
+        notes.append("the reference needs more than the feet can give (its ZMP leaves the soles or friction "
+                     "is exceeded): the feed-forward is the best the contacts allow")
+    sides = run.sides
+    return dict(
+        passed=not fell and slip_mm <= options.slip_limit_mm, fell=fell,
+        fall_time_s=float(rec.t[fall]) if fell else None, fall_reason=reason,
+        slip_mm=slip_mm, slip_left_mm=1000 * slips[sides.index("left")] if "left" in sides else 0.0,
+        slip_right_mm=1000 * slips[sides.index("right")] if "right" in sides else 0.0,
+        cop_margin_min_mm=cop_min, cop_margin_mean_mm=cop_mean, reference_zmp_margin_min_mm=ref_margin,
+        tracking_rms_deg=float(np.degrees(rms)), tracking_max_deg=float(np.degrees(worst_err)),
+        tracking_worst_joint=pm.joint_names[worst_joint], torque_use_max=torque["applied_max"],
+        torque_demand_max=torque["demanded_max"], torque_worst_joint=pm.joint_names[torque["worst_joint"]],
+        torque_saturated_fraction=torque["saturated_fraction"],
+        feedforward_residual_max=float(np.abs(run.residual).max()), notes=notes)
+
+
 def simulate(trajectory: Trajectory, robot: str | Robot | None = None, mjcf: str | Path | None = None,
              options: SimulationOptions | None = None, video: str | Path | None = None,
              physics_model: PhysicsModel | None = None) -> SimulationReport:
@@ -179,8 +435,9 @@ def simulate(trajectory: Trajectory, robot: str | Robot | None = None, mjcf: str
     return simulate_recorded(trajectory, robot, mjcf, options, video, physics_model)[0]
 
 
-def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, mjcf: str | Path | None = None,
-                      options: SimulationOptions | None = None, video: str | Path | None = None,
+def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None,
+                      mjcf: str | Path | None = None, options: SimulationOptions | None = None,
+                      video: str | Path | None = None,
                       physics_model: PhysicsModel | None = None) -> tuple[SimulationReport, Recording]:
     """Simulate a trajectory in MuJoCo and judge it.
 
@@ -189,7 +446,8 @@ def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, 
         robot: ``"talos"``, ``"g1"``, a :class:`ik.robot.Robot`, or None for ``trajectory.robot``.
         mjcf: a MuJoCo model of the same robot to use instead of the URDF (joint names must match).
         options: :class:`SimulationOptions`.
-        video: write an MP4 of the run here (needs an offscreen OpenGL backend; :mod:`retarget.physics.video`).
+        video: write an MP4 of the run here (needs an offscreen OpenGL backend;
+            :mod:`retarget.physics.video`).
         physics_model: a model already built by :func:`build_model` (reused across runs).
 
     Raises:
@@ -200,195 +458,14 @@ def simulate_recorded(trajectory: Trajectory, robot: str | Robot | None = None, 
     start_wall = time.perf_counter()
     robot_model = physics_model.robot if physics_model is not None else resolve_robot(trajectory, robot)
     pm = physics_model or build_model(robot_model, mjcf, options.physics)
-    model = pm.model
-    robot_model = pm.robot
-    configurations = _reordered(trajectory, robot_model)
-    recorder = None
-    if video is not None:
-        from retarget.physics.video import VideoRecorder
-
-        recorder = VideoRecorder(pm, video)
-
-    kp, kd = options.gains.gains(pm.effort_limit)
-    configure_actuators(model, pm.actuator_index, kp, kd)
-    damping = model.dof_damping[pm.dof_index].copy()
-    tau_ff, _, residual = feedforward(robot_model, configurations, trajectory.fps, damping=damping)
-    joint_q = configurations[:, 7:]
-    joint_v = np.gradient(joint_q, 1.0 / trajectory.fps, axis=0) if len(joint_q) > 1 else np.zeros_like(joint_q)
-    reference = Reference(trajectory.fps, joint_q, joint_v, tau_ff)
-    static_first, _, _ = feedforward(robot_model, configurations[:1], trajectory.fps)
-    static_last, _, _ = feedforward(robot_model, configurations[-1:], trajectory.fps)
-    ref_up = _rotation_z_axes(configurations[:, 3:7])
-    ref_height = configurations[:, 2]
-
-    data = mujoco.MjData(model)
-    data.qpos[:] = pm.qpos(configurations[0])
-    data.qvel[:] = 0.0
-    mujoco.mj_forward(model, data)
-
-    dt = model.opt.timestep
-    n_settle = int(round(options.settle / dt))
-    n_play = int(round(reference.duration / dt))
-    n_hold = int(round(options.hold / dt))
-    n_total = n_settle + n_play + n_hold + 1
-    weight = float(model.body_subtreemass[pm.base_body]) * GRAVITY
-    sides = list(pm.sole_site)
-    corners_local = np.stack([robot_model.profile.soles[s].corners() for s in sides])  # (S, 4, 3)
-    foot_geoms = {g: i for i, s in enumerate(sides) for g in pm.sole_geoms[s]}
-    fall_tilt = np.radians(options.fall_tilt_deg)
-
-    rec_t = np.empty(n_total)
-    rec_q = np.empty((n_total, len(pm.joint_names)))
-    rec_qref = np.empty_like(rec_q)
-    rec_applied = np.empty_like(rec_q)
-    rec_demand = np.empty_like(rec_q)
-    rec_base = np.empty((n_total, 3))
-    rec_up = np.empty((n_total, 3))
-    rec_sole_pos = np.empty((n_total, len(sides), 3))
-    rec_sole_rot = np.empty((n_total, len(sides), 3, 3))
-    rec_sole_fz = np.zeros((n_total, len(sides)))
-    rec_sole_f = np.zeros((n_total, len(sides), 3))     # floor-on-sole force, world, N
-    rec_sole_mz = np.zeros((n_total, len(sides)))       # its vertical moment about the sole site, N m
-    rec_wrench = np.zeros((n_total, 6))
-    rec_other = np.zeros(n_total, dtype=bool)
-    rec_ref_height = np.empty(n_total)
-    rec_ref_up = np.empty((n_total, 3))
-    force6 = np.zeros(6)
-    fall_step = None
-    steps = 0
-    video_period = 1.0 / recorder.fps if recorder is not None else None
-    next_frame_time = -options.settle
-
-    try:
-        for step in range(n_total):
-            t = (step - n_settle) * dt
-            if t < 0:
-                q_ref, v_ref, ff = joint_q[0], np.zeros_like(joint_q[0]), static_first[0]
-            elif step <= n_settle + n_play:
-                q_ref, v_ref, ff = reference.at(t)
-            else:
-                q_ref, v_ref, ff = joint_q[-1], np.zeros_like(joint_q[-1]), static_last[0]
-            data.ctrl[pm.actuator_index] = command(q_ref, v_ref, ff, kp, kd)
-            frame = min(max(int(round(t * trajectory.fps)), 0), len(joint_q) - 1)
-
-            # record the state the command acts on
-            q = data.qpos[pm.qpos_index]
-            v = data.qvel[pm.dof_index]
-            rec_t[step] = t
-            rec_q[step] = q
-            rec_qref[step] = q_ref
-            rec_demand[step] = servo_torque(q, v, q_ref, v_ref, ff, kp, kd)
-            rec_base[step] = data.xpos[pm.base_body]
-            rec_up[step] = data.xmat[pm.base_body].reshape(3, 3)[:, 2]
-            rec_ref_height[step] = ref_height[frame]
-            rec_ref_up[step] = ref_up[frame]
-            for i, s in enumerate(sides):
-                rec_sole_pos[step, i] = data.site_xpos[pm.sole_site[s]]
-                rec_sole_rot[step, i] = data.site_xmat[pm.sole_site[s]].reshape(3, 3)
-            wrench = rec_wrench[step]
-            for c in range(data.ncon):
-                contact = data.contact[c]
-                g1, g2 = int(contact.geom1), int(contact.geom2)
-                if pm.floor_geom not in (g1, g2):
-                    continue
-                other = g2 if g1 == pm.floor_geom else g1
-                side = foot_geoms.get(other)
-                if side is None:
-                    rec_other[step] = True
-                    continue
-                mujoco.mj_contactForce(model, data, c, force6)
-                frame_rows = contact.frame.reshape(3, 3)
-                f_world = frame_rows.T @ force6[:3]
-                if other == g1:  # the force acts on geom2 from geom1; we want the floor on the foot
-                    f_world = -f_world
-                wrench[:3] += f_world
-                wrench[3:] += np.cross(contact.pos, f_world)
-                rec_sole_fz[step, side] += f_world[2]
-                rec_sole_f[step, side] += f_world
-                arm = contact.pos - rec_sole_pos[step, side]
-                rec_sole_mz[step, side] += arm[0] * f_world[1] - arm[1] * f_world[0]
-
-            if recorder is not None and t >= next_frame_time - 1e-9:
-                recorder.capture(data)
-                next_frame_time += video_period
-
-            mujoco.mj_step(model, data)
-            rec_applied[step] = data.actuator_force[pm.actuator_index]
-            steps = step + 1
-
-            if fall_step is None and step % 10 == 0:
-                tilt = metrics.tilt_between(rec_up[step:step + 1], rec_ref_up[step:step + 1])[0]
-                if (rec_base[step, 2] < options.fall_height_ratio * rec_ref_height[step] or tilt > fall_tilt
-                        or rec_other[max(0, step - 9):step + 1].any()):
-                    fall_step = step
-            if fall_step is not None:
-                if recorder is None or step - fall_step >= options.after_fall / dt:
-                    break
-    except BaseException:
-        if recorder is not None:
-            recorder.abort()
-        raise
-    if recorder is not None:
-        recorder.close()
-
-    n = steps
-    sl = slice(0, n)
-    fall, reason = metrics.fall_index(rec_base[sl, 2], rec_ref_height[sl],
-                                      metrics.tilt_between(rec_up[sl], rec_ref_up[sl]), rec_other[sl],
-                                      options.fall_height_ratio, fall_tilt)
-    end = fall if fall is not None else n
-    judged = slice(0, end)
-    in_contact = rec_sole_fz[judged] > options.contact_fraction * weight
-    playing = rec_t[judged] >= 0.0
-    slips = [metrics.slip(rec_sole_pos[judged, i], in_contact[:, i] & playing) for i in range(len(sides))]
-
-    # centre of pressure, averaged over blocks of cop_block steps, during play and hold
-    play_idx = np.flatnonzero(playing)
-    cop_min = cop_mean = None
-    if len(play_idx):
-        block = options.cop_block
-        w = metrics.block_mean(rec_wrench[play_idx], block)
-        # the polygon: every sole that carries any load in the block (the CoP is then inside it
-        # whenever physics holds; its margin says how near the robot is to tipping)
-        loaded = rec_sole_fz[judged][play_idx] > LOADED
-        contact_b = metrics.block_mean(loaded.astype(float), block) > 0.0
-        pos_b = metrics.block_mean(rec_sole_pos[play_idx], block)
-        rot_b = rec_sole_rot[play_idx][::block]
-        corners = np.einsum("bsij,skj->bski", rot_b, corners_local) + pos_b[:, :, None, :]
-        _, margin = metrics.cop_margins(w, corners, contact_b, min_force=options.contact_fraction * weight)
-        if np.isfinite(margin).any():
-            cop_min = 1000 * float(np.nanmin(margin))
-            cop_mean = 1000 * float(np.nanmean(margin))
-    rms, worst_err, worst_joint = metrics.tracking_error(rec_q[judged][playing], rec_qref[judged][playing])
-    torque = metrics.torque_use(rec_applied[judged], rec_demand[judged], pm.effort_limit)
-    ref_margin = None
-    if len(trajectory.support_polygon) >= 3:
-        ref_margin = 1000 * float(signed_distance(trajectory.zmp, trajectory.support_polygon).min())
-    fell = fall is not None
-    slip_mm = 1000 * max(slips)
-    notes = []
-    if torque["saturated_fraction"] > 0:
-        notes.append(f"{pm.joint_names[torque['worst_joint']]} asked for {torque['demanded_max']:.2f}"
-                     f" x its {pm.effort_limit[torque['worst_joint']]:.3g} N m limit")
-    if float(np.abs(residual).max()) > 0.05 * weight:
-        notes.append("the reference needs more than the feet can give (its ZMP leaves the soles or friction "
-                     "is exceeded): the feed-forward is the best the contacts allow")
-    recording = Recording(t=rec_t[sl], q=rec_q[sl], q_ref=rec_qref[sl], applied=rec_applied[sl],
-                          demanded=rec_demand[sl], base=rec_base[sl], sole_position=rec_sole_pos[sl],
-                          sole_force=rec_sole_fz[sl], wrench=rec_wrench[sl], joint_names=list(pm.joint_names),
-                          sole_force_world=rec_sole_f[sl], sole_yaw_moment=rec_sole_mz[sl])
+    configurations = _reordered(trajectory, pm.robot)
+    recorder = VideoRecorder(pm, video) if video is not None else None
+    run = _Run(pm, trajectory, configurations, options)
+    run.play(recorder)
+    figures = _judge(run, trajectory)
     report = SimulationReport(
-        robot=robot_model.name, model=pm.source, frames=len(configurations), duration_s=reference.duration,
-        passed=not fell and slip_mm <= options.slip_limit_mm, fell=fell,
-        fall_time_s=float(rec_t[fall]) if fell else None, fall_reason=reason,
-        slip_mm=slip_mm, slip_left_mm=1000 * slips[sides.index("left")] if "left" in sides else 0.0,
-        slip_right_mm=1000 * slips[sides.index("right")] if "right" in sides else 0.0,
-        cop_margin_min_mm=cop_min, cop_margin_mean_mm=cop_mean, reference_zmp_margin_min_mm=ref_margin,
-        tracking_rms_deg=float(np.degrees(rms)), tracking_max_deg=float(np.degrees(worst_err)),
-        tracking_worst_joint=pm.joint_names[worst_joint], torque_use_max=torque["applied_max"],
-        torque_demand_max=torque["demanded_max"], torque_worst_joint=pm.joint_names[torque["worst_joint"]],
-        torque_saturated_fraction=torque["saturated_fraction"],
-        feedforward_residual_max=float(np.abs(residual).max()),
-        simulated_s=float(n * dt), wall_s=time.perf_counter() - start_wall, timestep_s=float(dt),
-        settle_s=options.settle, hold_s=options.hold, slip_limit_mm=options.slip_limit_mm, notes=notes)
-    return report, recording
+        robot=pm.robot.name, model=pm.source, frames=len(configurations), duration_s=run.reference.duration,
+        **figures, simulated_s=float(run.steps * run.dt), wall_s=time.perf_counter() - start_wall,
+        timestep_s=float(run.dt), settle_s=options.settle, hold_s=options.hold,
+        slip_limit_mm=options.slip_limit_mm)
+    return report, run.samples.recording(run.steps, pm.joint_names)

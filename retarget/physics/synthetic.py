@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ik.dynamics import trajectory_zmp
 from ik.robot import Robot
 from retarget.trajectory import Trajectory
 from stabiliser.support import support_polygon
-from ik.dynamics import trajectory_zmp
 
 
 def _trajectory(robot: Robot, configurations: np.ndarray, fps: float, source: str) -> Trajectory:
@@ -31,10 +31,11 @@ def _trajectory(robot: Robot, configurations: np.ndarray, fps: float, source: st
     joints = configurations[:, 7:]
     velocities = np.gradient(joints, 1.0 / fps, axis=0) if len(joints) > 1 else np.zeros_like(joints)
     return Trajectory(fps=fps, robot=robot.name, joint_names=list(robot.joint_names),
-                      base_position=configurations[:, :3].copy(), base_orientation=configurations[:, 3:7].copy(),
+                      base_position=configurations[:, :3].copy(),
+                      base_orientation=configurations[:, 3:7].copy(),
                       joint_positions=joints.copy(), joint_velocities=velocities, com=com,
-                      zmp=trajectory_zmp(model, configurations, fps), support_polygon=support_polygon(corners),
-                      metadata={"source": source})
+                      zmp=trajectory_zmp(model, configurations, fps),
+                      support_polygon=support_polygon(corners), metadata={"source": source})
 
 
 def standing(robot: Robot, seconds: float = 3.0, fps: float = 30.0) -> Trajectory:
@@ -90,7 +91,8 @@ def _base_keeping_sole(model, data, q, sole_id, sole_world) -> np.ndarray:
     return out
 
 
-def leaning(robot: Robot, com_shift: float = 0.3, ramp: float = 2.0, hold: float = 1.0, fps: float = 30.0) -> Trajectory:
+def leaning(robot: Robot, com_shift: float = 0.3, ramp: float = 2.0, hold: float = 1.0,
+            fps: float = 30.0) -> Trajectory:
     """Tip forward about the ankles until the CoM is ``com_shift`` (m) ahead of standing, then hold.
 
     The lean follows a smooth (cosine) ramp over ``ramp`` seconds, then holds for ``hold`` seconds.

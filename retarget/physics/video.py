@@ -20,9 +20,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from retarget.physics import BACKEND_HINT
 from retarget.errors import RetargetError
 from retarget.files import AtomicFile
+from retarget.physics import BACKEND_HINT
 
 
 class VideoRecorder:
@@ -38,7 +38,8 @@ class VideoRecorder:
         RetargetError: no offscreen OpenGL backend, or the output cannot be opened.
     """
 
-    def __init__(self, physics_model, path: str | Path, fps: float = 30.0, width: int = 640, height: int = 480):
+    def __init__(self, physics_model, path: str | Path, fps: float = 30.0, width: int = 640,
+                 height: int = 480):
         self.pm = physics_model
         self.path = Path(path)
         self.fps = float(fps)
@@ -70,7 +71,7 @@ class VideoRecorder:
         self.frames = 0
 
     def _open(self):
-        import cv2
+        import cv2  # OpenCV takes about 0.1 s to import and only video needs it
 
         for codec in ("mp4v", "avc1"):
             writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*codec), self.fps, self._size)

@@ -1,11 +1,9 @@
-"""Headless Chromium screenshots of a preview, and how much of the picture the robot covers.
+"""Headless Chromium screenshots of a preview (or of any page).
 
 Chromium renders the meshcat page (WebGL falls back to its software rasteriser with
 ``--disable-gpu``) and, with a virtual time budget, runs the animation for that long before the
 shot. The network is cut off (every request goes to a dead proxy; loopback and ``file:``/``data:``
 still work), so a page that renders proves it needs nothing from outside.
-
-Images are arrays (H, W, 3) uint8, rows top to bottom.
 """
 
 from __future__ import annotations
@@ -14,8 +12,6 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
-
-import numpy as np
 
 CHROMIUM_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome")
 
@@ -46,13 +42,15 @@ def screenshot(target: str | Path, png: str | Path, size: tuple[int, int] = (102
     exe = chromium or find_chromium()
     if exe is None:
         raise FileNotFoundError("chromium not found (apt-get install chromium)")
-    url = str(target) if str(target).startswith(("http://", "https://", "file://")) else Path(target).resolve().as_uri()
+    is_url = str(target).startswith(("http://", "https://", "file://"))
+    url = str(target) if is_url else Path(target).resolve().as_uri()
     png = Path(png).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="viz-chromium-") as profile:
         args = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars",
-                "--enable-unsafe-swiftshader", "--proxy-server=http://127.0.0.1:9", f"--user-data-dir={profile}", f"--screenshot={png}",
+                "--enable-unsafe-swiftshader", "--proxy-server=http://127.0.0.1:9",
+                f"--user-data-dir={profile}", f"--screenshot={png}",
                 f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={int(budget_ms)}", url]
         run = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)
     if run.returncode != 0 or not png.is_file():
@@ -60,33 +58,3 @@ def screenshot(target: str | Path, png: str | Path, size: tuple[int, int] = (102
         raise RuntimeError(f"chromium failed (exit {run.returncode}): {' | '.join(tail)}")
     return png
 
-
-def read_png(path: str | Path) -> np.ndarray:
-    """(H, W, 3) uint8 pixels of a PNG."""
-    from PIL import Image
-
-    with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"))
-
-
-def changed_mask(image: np.ndarray, reference: np.ndarray, threshold: float = 24.0) -> np.ndarray:
-    """(H, W) bool: pixels whose colour differs from the reference by more than ``threshold`` (0-255, max channel)."""
-    if image.shape != reference.shape:
-        raise ValueError(f"image {image.shape} and reference {reference.shape} differ in size")
-    return np.max(np.abs(image.astype(np.int16) - reference.astype(np.int16)), axis=2) > threshold
-
-
-def coverage(mask: np.ndarray) -> dict[str, float]:
-    """Share of the image a mask covers and its bounding box (fractions of width and height)."""
-    share = float(mask.mean())
-    if not mask.any():
-        return {"share": share, "left": 0.0, "right": 0.0, "top": 0.0, "bottom": 0.0}
-    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
-    h, w = mask.shape
-    return {"share": share, "left": cols[0] / w, "right": (cols[-1] + 1) / w, "top": rows[0] / h,
-            "bottom": (rows[-1] + 1) / h}
-
-
-def colour_spread(image: np.ndarray) -> float:
-    """Standard deviation of the pixel values (0 for a blank image)."""
-    return float(image.astype(float).std())

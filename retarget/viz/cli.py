@@ -14,8 +14,15 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from ik.robot import load_robot
 from retarget.cli.arguments import positive_float as _positive_float
 from retarget.errors import RetargetError
+from retarget.readers import load_motion
+from retarget.trajectory import load_trajectory
+from retarget.viz.skeleton import check_source
 
 EXIT_USAGE = 2
 
@@ -23,14 +30,16 @@ EXIT_USAGE = 2
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("trajectory", help="trajectory file (NPZ or CSV) written by `retarget convert`")
     p.add_argument("--source", metavar="INPUT",
-                   help="the capture file the trajectory was converted from (BVH, MVNX, Kinect CSV, segment CSV/NPZ)")
+                   help="the capture file the trajectory was converted from "
+                        "(BVH, MVNX, Kinect CSV, segment CSV/NPZ)")
     g = p.add_argument_group("robot (default: the trajectory's bundled robot)")
     g.add_argument("--urdf", help="the robot's URDF, for a robot converted with --urdf/--profile")
     g.add_argument("--profile", help="its robot profile YAML")
     g = p.add_argument_group("capture overrides for --source (as for `retarget convert`)")
     g.add_argument("--unit", help="length unit of the file: m, cm, mm, inch, cmu, or metres per unit")
     g.add_argument("--up", choices=("y", "z"), help="up axis of the file")
-    g.add_argument("--mapping", metavar="FILE", help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
+    g.add_argument("--mapping", metavar="FILE",
+                   help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
     g.add_argument("--convention", help="force a naming convention (cmu, bandai, mixamo, lafan1, xsens)")
     g.add_argument("--fps", type=_positive_float, help="frame rate, for files without timing")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -51,18 +60,15 @@ def add_preview_arguments(p: argparse.ArgumentParser) -> None:
 def add_report_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``retarget report``."""
     _add_common(p)
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (default: <trajectory stem>_report here)")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="output folder (default: <trajectory stem>_report here)")
 
 
 def _load(args: argparse.Namespace):
     """(trajectory, motion or None, robot)."""
-    from ik.robot import load_robot
-    from retarget.readers import load_motion
-    from retarget.trajectory import load_trajectory
-    from retarget.viz.skeleton import check_source
-
     if args.urdf and not args.profile:
-        raise RetargetError("--urdf needs --profile (the robot profile YAML the trajectory was converted with)")
+        raise RetargetError("--urdf needs --profile "
+                            "(the robot profile YAML the trajectory was converted with)")
     traj = load_trajectory(args.trajectory)
     robot = load_robot(traj.robot, urdf=args.urdf, profile=args.profile)
     motion = None
@@ -80,9 +86,6 @@ def _progress(quiet: bool, what: str):
     if quiet:
         yield None
         return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                   TimeElapsedColumn(), transient=True, console=Console(stderr=True)) as bar:
         task = bar.add_task(what, total=None)
@@ -119,30 +122,33 @@ def _guard(run):
 @_guard
 def run_preview(args: argparse.Namespace) -> int:
     """``retarget preview``: live meshcat viewer (until Ctrl-C) or ``--html`` export."""
-    from retarget.viz.viewer import preview
+    from retarget.viz.viewer import preview  # imports meshcat (slow): only when the command runs
 
     traj, motion, robot = _load(args)
     name = Path(args.trajectory).name
     with _progress(args.quiet, name) as progress:
-        result = preview(traj, motion, html=args.html, loop=args.loop, open_browser=args.browser, block=args.html is None,
+        result = preview(traj, motion, html=args.html, loop=args.loop, open_browser=args.browser,
+                         block=args.html is None,
                          robot=robot, max_fps=args.max_fps, progress=progress, announce=print,
                          trajectory_path=args.trajectory)
     if result.html is not None:
         scene = result.scene
         keys = len(scene.key_frames(args.max_fps))
-        print(f"wrote       {result.html} ({result.size_bytes / 1e6:.1f} MB, self-contained: opens offline in a browser)")
+        print(f"wrote       {result.html} ({result.size_bytes / 1e6:.1f} MB, "
+              "self-contained: opens offline in a browser)")
         print(f"scene       {traj.robot}, {traj.n_frames} frames ({traj.n_frames / traj.fps:.2f} s), "
               f"{len(scene.objects)} objects, {keys} animation keys"
               f"{', with the person' if motion is not None else ''}{', looping' if args.loop else ''}")
         if scene.skipped:
-            print(f"skipped     {len(scene.skipped)} geometry objects meshcat cannot draw: {', '.join(scene.skipped)}")
+            print(f"skipped     {len(scene.skipped)} geometry objects meshcat cannot draw: "
+                  f"{', '.join(scene.skipped)}")
     return 0
 
 
 @_guard
 def run_report(args: argparse.Namespace) -> int:
     """``retarget report``: PNG plots and summary.md/summary.json in a folder."""
-    from retarget.viz.report import write_report
+    from retarget.viz.report import write_report  # imports matplotlib (slow): only when the command runs
 
     traj, motion, robot = _load(args)
     out = Path(args.output) if args.output else Path(f"{Path(args.trajectory).stem}_report")
@@ -156,28 +162,31 @@ def run_report(args: argparse.Namespace) -> int:
     print(f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm, mean {s['zmp_margin_mean_mm']:.1f} mm")
     if "fidelity" in s:
         means = [v["mean"] for v in s["fidelity"].values() if v.get("mean") is not None]
-        print(f"fidelity    {len(means)} descriptors compared, mean of means {sum(means) / max(len(means), 1):.1f} deg")
+        print(f"fidelity    {len(means)} descriptors compared, "
+              f"mean of means {sum(means) / max(len(means), 1):.1f} deg")
     return 0
 
 
 #: command -> (help, description, add_arguments, run)
 COMMANDS = {
     "preview": ("play a trajectory in a meshcat viewer, or export it as one HTML file",
-                "Play a trajectory with the robot's meshes at real time in meshcat, with the support polygon, "
-                "the ZMP and the CoM ground projection (and with --source the person beside the robot). "
-                "Serves a live viewer until Ctrl-C, or with --html writes a self-contained animation file.",
+                "Play a trajectory with the robot's meshes at real time in meshcat, with the support "
+                "polygon, the ZMP and the CoM ground projection (and with --source the person beside the "
+                "robot). Serves a live viewer until Ctrl-C, or with --html writes a self-contained animation "
+                "file.",
                 add_preview_arguments, run_preview),
     "report": ("write plots and a summary of a trajectory",
-               "Write PNG plots (ZMP in the support polygon, ZMP and CoM over time, joints against their limits, "
-               "velocity usage, foot drift; with --source the imitation fidelity per descriptor) and a summary "
-               "in Markdown and JSON into a folder.",
+               "Write PNG plots (ZMP in the support polygon, ZMP and CoM over time, joints against their "
+               "limits, velocity usage, foot drift; with --source the imitation fidelity per descriptor) and "
+               "a summary in Markdown and JSON into a folder.",
                add_report_arguments, run_report),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     """A stand-alone parser with the two commands (``python -m retarget.viz.cli``)."""
-    parser = argparse.ArgumentParser(prog="retarget", description="Preview and report of retargeted trajectories.")
+    parser = argparse.ArgumentParser(prog="retarget",
+                                     description="Preview and report of retargeted trajectories.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, (help_text, description, add, run) in COMMANDS.items():

@@ -22,7 +22,9 @@ import pinocchio as pin
 with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated ioloop shim on the way
     warnings.simplefilter("ignore", DeprecationWarning)
     import meshcat.geometry as mg
+import umsgpack
 
+from ik.models import package_dirs
 from retarget.errors import ProfileError
 
 #: (4, 4) rotation taking the meshcat cylinder axis (y) onto the coal cylinder axis (z).
@@ -59,8 +61,6 @@ def visual_model(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel]:
     Raises:
         ProfileError: when the URDF cannot be read or its meshes cannot be found.
     """
-    from ik.models import package_dirs
-
     urdf = str(urdf)
     try:
         model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
@@ -86,8 +86,6 @@ class MeshFile(mg.Geometry):
         self.mesh_format = mesh_format
 
     def lower(self, object_data):
-        import umsgpack
-
         data = (umsgpack.Ext(0x12, self.contents) if self.mesh_format == "stl"  # 0x12: a Uint8Array
                 else self.contents.decode("utf-8", errors="replace"))
         return {"type": "_meshfile_geometry", "uuid": self.uuid, "format": self.mesh_format, "data": data}
@@ -122,7 +120,8 @@ def part_of(obj: pin.GeometryObject) -> Part | None:
     if geometry is None:
         return None
     rgba = tuple(float(c) for c in np.clip(np.asarray(obj.meshColor, dtype=float), 0.0, 1.0))
-    return Part(name=obj.name, joint=int(obj.parentJoint), joint_T_part=transform, geometry=geometry, rgba=rgba)
+    return Part(name=obj.name, joint=int(obj.parentJoint), joint_T_part=transform, geometry=geometry,
+                rgba=rgba)
 
 
 def robot_parts(visuals: pin.GeometryModel) -> tuple[list[Part], list[str]]:

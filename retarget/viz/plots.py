@@ -16,6 +16,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.ticker import MaxNLocator
 
 from retarget.files import atomic_write_bytes
+from stabiliser.support import signed_distance
 
 DPI = 100
 ZMP_COLOUR = "#d62728"
@@ -66,12 +67,11 @@ def zmp_polygon(trajectory, soles: dict[str, np.ndarray], centre: np.ndarray,
         margin_polygon: (K, 2) the polygon shrunk by the solver's ZMP margin, drawn dotted.
         margin_m: that margin, m (for the legend).
     """
-    from stabiliser.support import signed_distance
-
     fig = new_figure(800, 720)
     ax = fig.add_subplot()
     for i, (side, corners) in enumerate(sorted(soles.items())):
-        ax.add_patch(PolygonPatch(np.asarray(corners)[:, :2], closed=True, facecolor="#e6e6e6", edgecolor="#555555",
+        ax.add_patch(PolygonPatch(np.asarray(corners)[:, :2], closed=True, facecolor="#e6e6e6",
+                                  edgecolor="#555555",
                                   lw=1.2, label="soles" if i == 0 else None, zorder=1))
         c = np.asarray(corners)[:, :2].mean(axis=0)
         ax.annotate(f"{side} sole", c, ha="center", va="center", fontsize=9, color="#555555", zorder=2)
@@ -210,7 +210,8 @@ def velocity_usage(trajectory, usage: np.ndarray, limiter_fraction: float | None
     heat = fig.add_subplot(grid[0, 0])
     bars = fig.add_subplot(grid[0, 1], sharey=heat)
     t = trajectory.times
-    image = heat.imshow(np.nan_to_num(usage.T), aspect="auto", origin="upper", cmap="magma", vmin=0.0, vmax=1.0,
+    image = heat.imshow(np.nan_to_num(usage.T), aspect="auto", origin="upper", cmap="magma", vmin=0.0,
+                        vmax=1.0,
                         extent=(t[0], t[-1] + 1 / trajectory.fps, j - 0.5, -0.5), interpolation="nearest")
     heat.set_yticks(range(j), names, fontsize=7)
     heat.set_xlabel("time (s)")
@@ -221,7 +222,8 @@ def velocity_usage(trajectory, usage: np.ndarray, limiter_fraction: float | None
     bars.barh(range(j), peak, color=colours, height=0.7)
     bars.axvline(1.0, color="#d62728", lw=1.2, label="URDF limit")
     if limiter_fraction:
-        bars.axvline(limiter_fraction, color="#555555", lw=1.0, ls="--", label=f"limiter ({limiter_fraction:g})")
+        bars.axvline(limiter_fraction, color="#555555", lw=1.0, ls="--",
+                     label=f"limiter ({limiter_fraction:g})")
     bars.set_xlim(0.0, max(1.1, float(peak.max()) * 1.05 if j else 1.1))
     bars.set_xlabel("peak fraction of the limit")
     bars.set_title("peak per joint")
@@ -242,7 +244,8 @@ def foot_drift(trajectory, drift: dict[str, dict[str, np.ndarray]]) -> Figure:
     for ax, (key, label) in zip(axes, rows, strict=True):
         _lead_in(ax, trajectory)
         for side, series in sorted(drift.items()):
-            ax.plot(t, series[key], lw=1.4, label=f"{side} sole (max {series[key].max():.3g})", **styles.get(side, {}))
+            ax.plot(t, series[key], lw=1.4, label=f"{side} sole (max {series[key].max():.3g})",
+                    **styles.get(side, {}))
         ax.set_ylabel(label)
         ax.grid(True, lw=0.4, alpha=0.5)
         ax.legend(loc="upper left", fontsize=9)
@@ -277,7 +280,8 @@ def fidelity(trajectory, series: dict, columns: int = 2) -> Figure:
         ax.plot(s.time, _break_wraps(s.robot), color=ROBOT_COLOUR, lw=1.4, ls="--", label="robot")
         err = s.error()
         if np.isfinite(err).any():
-            ax.set_title(f"{name.replace('_', ' ')}: mean error {float(np.nanmean(err)):.1f} deg", fontsize=10)
+            ax.set_title(f"{name.replace('_', ' ')}: mean error {float(np.nanmean(err)):.1f} deg",
+                         fontsize=10)
         else:
             ax.set_title(f"{name.replace('_', ' ')}: not compared", fontsize=10)
             ax.text(0.5, 0.5, "undefined on every frame (arm elevation below 30 deg)", transform=ax.transAxes,
@@ -293,5 +297,6 @@ def fidelity(trajectory, series: dict, columns: int = 2) -> Figure:
         ax.tick_params(labelbottom=True)
     if names:
         axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"Imitation fidelity per descriptor, person vs {trajectory.robot} ({_clip_name(trajectory)})")
+    fig.suptitle(f"Imitation fidelity per descriptor, person vs {trajectory.robot} "
+                 f"({_clip_name(trajectory)})")
     return fig

@@ -31,9 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from ik.balance import BalanceOptions
+from ik.robot import Robot, load_robot
+from retarget.errors import InputError
 from retarget.files import atomic_write_bytes, json_default
 from retarget.viz import plots, series
 from retarget.viz.skeleton import check_source
+from stabiliser.support import polygon_centre, signed_distance
 
 Progress = Callable[[str, int, int], None]
 
@@ -86,50 +90,42 @@ def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
 
 
-def write_report(trajectory, out_dir: str | Path, motion=None, robot=None, trajectory_path: str | Path | None = None,
-                 source_path: str | Path | None = None, progress: Progress | None = None) -> Report:
-    """Write the plots and the summary of a trajectory into ``out_dir``.
+class _Plotter:
+    """Saves figures into the report folder, lists them in the report and reports progress."""
 
-    Args:
-        trajectory: a :class:`retarget.trajectory.Trajectory`.
-        out_dir: the folder (created if needed).
-        motion: the capture it was converted from (adds the fidelity plot and figures).
-        robot: an :class:`ik.robot.Robot` or a robot name (default ``trajectory.robot``).
-        trajectory_path, source_path: the files they were read from (recorded in the summary).
-        progress: optional callback (stage, done, total).
+    def __init__(self, report: Report, total: int, progress: Progress | None):
+        self.report, self.total, self.progress = report, total, progress
+        self.done = 0
 
-    Raises:
-        InputError: the trajectory does not fit the robot, or ``motion`` is not its source.
-    """
-    from ik.balance import BalanceOptions
-    from ik.robot import Robot, load_robot
-    from retarget.errors import InputError
-    from stabiliser.support import polygon_centre, signed_distance
-
-    rob = robot if isinstance(robot, Robot) else load_robot(robot or trajectory.robot)
-    if list(trajectory.joint_names) != list(rob.joint_names):
-        raise InputError(trajectory_path, None, f"trajectory joints do not match robot {rob.name}")
-    if motion is not None:
-        check_source(trajectory, motion, source_path)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    report = Report(directory=out)
-    groups = _groups(rob)
-    total = 6 + len(groups) + (1 if motion is not None else 0)
-    step = [0]
-
-    def emit(fig, name: str, title: str) -> None:
-        plots.save_png(fig, out / name)
+    def __call__(self, fig, name: str, title: str) -> None:
+        plots.save_png(fig, self.report.directory / name)
         w, h = (int(round(v)) for v in fig.get_size_inches() * plots.DPI)
-        report.files.append({"file": name, "title": title, "width": w, "height": h})
-        step[0] += 1
-        if progress:
-            progress("plotting", step[0], total)
+        self.report.files.append({"file": name, "title": title, "width": w, "height": h})
+        self.done += 1
+        if self.progress:
+            self.progress("plotting", self.done, self.total)
 
+
+def _fidelity_stats(fid: dict[str, series.DescriptorSeries]) -> dict[str, dict[str, Any]]:
+    """Mean, 95th percentile (deg) and frame count of each descriptor's error, over its finite frames."""
+    stats = {}
+    for name, s in fid.items():
+        err = s.error()
+        err = err[np.isfinite(err)]
+        stats[name] = ({"mean": float(err.mean()), "p95": float(np.percentile(err, 95)),
+                        "frames": int(err.size)}
+                       if err.size else {"mean": None, "p95": None, "frames": 0})
+    return stats
+
+
+def _plot(emit: _Plotter, trajectory, rob: Robot, groups: dict[str, np.ndarray], centre: np.ndarray,
+          motion=None) -> tuple[np.ndarray, dict, dict | None]:
+    """Draw every figure; returns the velocity usage (N, J), the sole drift and the fidelity statistics
+    (None without the capture) the figures showed."""
     polygon = np.asarray(trajectory.support_polygon, dtype=float)
-    centre = polygon_centre(polygon)
     options = trajectory.metadata.get("options", {})
-    margin = BalanceOptions().zmp_margin if options.get("stabilise", True) and options.get("solver") == "qp" else None
+    qp = options.get("stabilise", True) and options.get("solver") == "qp"
+    margin = BalanceOptions().zmp_margin if qp else None
     inset = series.inset_polygon(polygon, margin) if margin else None
     soles = series.sole_corners(rob, trajectory.configurations()[0])
     emit(plots.zmp_polygon(trajectory, soles, centre, inset, margin), "zmp.png", "ZMP in the support polygon")
@@ -139,20 +135,21 @@ def write_report(trajectory, out_dir: str | Path, motion=None, robot=None, traje
         emit(plots.joint_group(trajectory, group, idx, rob.lower, rob.upper), f"joints_{_safe(group)}.png",
              f"Joint positions: {group}")
     usage = series.velocity_usage(rob, trajectory)
-    emit(plots.velocity_usage(trajectory, usage, options.get("velocity_factor")), "velocity.png", "Velocity usage")
+    emit(plots.velocity_usage(trajectory, usage, options.get("velocity_factor")), "velocity.png",
+         "Velocity usage")
     drift = series.sole_drift(rob, trajectory)
     emit(plots.foot_drift(trajectory, drift), "foot_drift.png", "Foot drift")
-    fid_stats = None
-    if motion is not None:
-        fid = series.fidelity_series(rob, trajectory, motion)
-        emit(plots.fidelity(trajectory, fid), "fidelity.png", "Imitation fidelity per descriptor")
-        fid_stats = {}
-        for name, s in fid.items():
-            err = s.error()
-            err = err[np.isfinite(err)]
-            fid_stats[name] = ({"mean": float(err.mean()), "p95": float(np.percentile(err, 95)), "frames": int(err.size)}
-                               if err.size else {"mean": None, "p95": None, "frames": 0})
+    if motion is None:
+        return usage, drift, None
+    fid = series.fidelity_series(rob, trajectory, motion)
+    emit(plots.fidelity(trajectory, fid), "fidelity.png", "Imitation fidelity per descriptor")
+    return usage, drift, _fidelity_stats(fid)
 
+
+def _measured(trajectory, rob: Robot, centre: np.ndarray, usage: np.ndarray, drift: dict,
+              fid_stats: dict | None) -> dict[str, Any]:
+    """The ``measured`` part of ``summary.json`` (see the module docstring)."""
+    polygon = np.asarray(trajectory.support_polygon, dtype=float)
     zmp_margin = signed_distance(trajectory.zmp, polygon)
     dist_centre = np.linalg.norm(trajectory.zmp - centre, axis=1)
     peak = np.nanmax(usage, axis=0) if trajectory.n_frames else np.zeros(rob.n_joints)
@@ -167,11 +164,46 @@ def write_report(trajectory, out_dir: str | Path, motion=None, robot=None, traje
         "com_height_m": {"min": float(trajectory.com[:, 2].min()), "max": float(trajectory.com[:, 2].max())},
         "sole_drift_max_mm": {s: float(d["position_mm"].max()) for s, d in drift.items()},
         "sole_drift_max_deg": {s: float(d["rotation_deg"].max()) for s, d in drift.items()},
-        "velocity_peak_fraction": {n: (None if not np.isfinite(p) else float(p)) for n, p in zip(rob.joint_names, peak, strict=True)},
-        "position_clearance_min_deg": {n: float(np.degrees(c)) for n, c in zip(rob.joint_names, clearance, strict=True)},
+        "velocity_peak_fraction": {n: (None if not np.isfinite(p) else float(p))
+                                   for n, p in zip(rob.joint_names, peak, strict=True)},
+        "position_clearance_min_deg": {n: float(np.degrees(c))
+                                       for n, c in zip(rob.joint_names, clearance, strict=True)},
     }
     if fid_stats is not None:
         measured["fidelity"] = fid_stats
+    return measured
+
+
+def write_report(trajectory, out_dir: str | Path, motion=None, robot=None,
+                 trajectory_path: str | Path | None = None,
+                 source_path: str | Path | None = None, progress: Progress | None = None) -> Report:
+    """Write the plots and the summary of a trajectory into ``out_dir``.
+
+    Args:
+        trajectory: a :class:`retarget.trajectory.Trajectory`.
+        out_dir: the folder (created if needed).
+        motion: the capture it was converted from (adds the fidelity plot and figures).
+        robot: an :class:`ik.robot.Robot` or a robot name (default ``trajectory.robot``).
+        trajectory_path, source_path: the files they were read from (recorded in the summary).
+        progress: optional callback (stage, done, total).
+
+    Raises:
+        InputError: the trajectory does not fit the robot, or ``motion`` is not its source.
+    """
+    rob = robot if isinstance(robot, Robot) else load_robot(robot or trajectory.robot)
+    if list(trajectory.joint_names) != list(rob.joint_names):
+        raise InputError(trajectory_path, None, f"trajectory joints do not match robot {rob.name}")
+    if motion is not None:
+        check_source(trajectory, motion, source_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    report = Report(directory=out)
+    groups = _groups(rob)
+    total = 6 + len(groups) + (1 if motion is not None else 0)
+    centre = polygon_centre(np.asarray(trajectory.support_polygon, dtype=float))
+    usage, drift, fid_stats = _plot(_Plotter(report, total, progress), trajectory, rob, groups, centre,
+                                    motion)
+    measured = _measured(trajectory, rob, centre, usage, drift, fid_stats)
     report.files += [{"file": "summary.json", "title": "Summary (JSON)"},
                      {"file": "summary.md", "title": "Summary (Markdown)"}]
     report.data = _finite({
@@ -181,12 +213,13 @@ def write_report(trajectory, out_dir: str | Path, motion=None, robot=None, traje
         "robot": trajectory.robot, "fps": trajectory.fps, "frames": trajectory.n_frames,
         "duration_s": trajectory.n_frames / trajectory.fps,
         "lead_in_frames": int(trajectory.metadata.get("lead_in_frames", 0)),
-        "options": options,
+        "options": trajectory.metadata.get("options", {}),
         "summary": trajectory.metadata.get("summary", {}),
         "measured": measured,
         "files": report.files,
     })
-    atomic_write_bytes(out / "summary.json", (json.dumps(report.data, indent=2, default=json_default, allow_nan=False) + "\n").encode())
+    text = json.dumps(report.data, indent=2, default=json_default, allow_nan=False) + "\n"
+    atomic_write_bytes(out / "summary.json", text.encode())
     atomic_write_bytes(out / "summary.md", markdown(report.data).encode())
     if progress:
         progress("plotting", total, total)
@@ -219,7 +252,8 @@ def markdown(data: dict[str, Any]) -> str:
     rows = [
         ("ZMP margin, min (mm)", _fmt(s.get("zmp_margin_min_mm")), _fmt(m["zmp_margin_min_mm"])),
         ("ZMP margin, mean (mm)", _fmt(s.get("zmp_margin_mean_mm")), _fmt(m["zmp_margin_mean_mm"])),
-        ("ZMP inside the polygon on every frame", _fmt(s.get("zmp_inside_all_frames")), _fmt(m["zmp_inside_all_frames"])),
+        ("ZMP inside the polygon on every frame", _fmt(s.get("zmp_inside_all_frames")),
+         _fmt(m["zmp_inside_all_frames"])),
         ("ZMP distance from centre, mean / max (mm)",
          f"{_fmt(s.get('zmp_centre_distance_mean_mm'))} / {_fmt(s.get('zmp_centre_distance_max_mm'))}",
          f"{_fmt(m['zmp_centre_distance_mean_mm'])} / {_fmt(m['zmp_centre_distance_max_mm'])}"),
@@ -228,24 +262,31 @@ def markdown(data: dict[str, Any]) -> str:
         ("sole drift, max (deg)", _fmt(s.get("sole_drift_deg"), ".3g"),
          _fmt(max(m["sole_drift_max_deg"].values(), default=None), ".3g")),
         ("position / velocity limit violations",
-         f"{_fmt(s.get('position_limit_violations'), 'd')} / {_fmt(s.get('velocity_limit_violations'), 'd')}", ""),
-        ("peak velocity, fraction of the limit", "", f"{_fmt(peak.get(top), '.2f')} ({top})" if top else "n/a"),
-        ("closest approach to a position limit (deg)", "", f"{_fmt(clear.get(tight), '.1f')} ({tight})" if tight else "n/a"),
-        ("QP relaxed frames", _fmt(s.get("qp_relaxed_frames"), "d") if "qp_relaxed_frames" in s else "n/a", ""),
+         f"{_fmt(s.get('position_limit_violations'), 'd')} / {_fmt(s.get('velocity_limit_violations'), 'd')}",
+         ""),
+        ("peak velocity, fraction of the limit", "",
+         f"{_fmt(peak.get(top), '.2f')} ({top})" if top else "n/a"),
+        ("closest approach to a position limit (deg)", "",
+         f"{_fmt(clear.get(tight), '.1f')} ({tight})" if tight else "n/a"),
+        ("QP relaxed frames", _fmt(s.get("qp_relaxed_frames"), "d") if "qp_relaxed_frames" in s else "n/a",
+         ""),
     ]
-    lines += ["## Balance and limits", "", "| figure | conversion summary | measured by the report |", "|---|---|---|"]
+    lines += ["## Balance and limits", "", "| figure | conversion summary | measured by the report |",
+              "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     lines.append("")
     fid_summary = s.get("fidelity", {})
     if "fidelity" in m or fid_summary:
-        lines += ["## Imitation fidelity (deg)", "", "| descriptor | mean | p95 | frames |", "|---|---|---|---|"]
+        lines += ["## Imitation fidelity (deg)", "", "| descriptor | mean | p95 | frames |",
+                  "|---|---|---|---|"]
         source = m.get("fidelity") or {k: v for k, v in fid_summary.items() if k not in ("arm", "overall")}
         for k, v in source.items():
             lines.append(f"| {k} | {_fmt(v.get('mean'))} | {_fmt(v.get('p95'))} | {v.get('frames', 0)} |")
         for k in ("arm", "overall"):
             if k in fid_summary:
                 v = fid_summary[k]
-                lines.append(f"| **{k}** (summary) | {_fmt(v.get('mean'))} | {_fmt(v.get('p95'))} | {v.get('frames', 0)} |")
+                lines.append(f"| **{k}** (summary) | {_fmt(v.get('mean'))} | {_fmt(v.get('p95'))} | "
+                             f"{v.get('frames', 0)} |")
         lines.append("")
     for w in s.get("warnings", []):
         lines.append(f"> warning: {w}")

@@ -27,16 +27,23 @@ frames the robot and keeps it in the middle while the user orbits.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated ioloop shim on the way
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from meshcat.animation import Animation, AnimationClip, AnimationTrack
+
+from ik.robot import Robot, load_robot
 from retarget.errors import InputError
 from retarget.viz import meshes
 from retarget.viz.meshes import mg
 from retarget.viz.skeleton import PlacedSkeleton, check_source, place_skeleton
+from stabiliser.support import polygon_centre
 
 ROOT = "retarget"
 
@@ -153,8 +160,6 @@ class Scene:
 
     def animation(self, vis, max_fps: float = 30.0):
         """A ``meshcat.animation.Animation`` of every track (keys at :meth:`key_frames`, time in frames)."""
-        from meshcat.animation import Animation, AnimationClip, AnimationTrack
-
         keys = self.key_frames(max_fps)
         times = keys.astype(float).tolist()
         anim = Animation(default_framerate=self.fps)
@@ -162,7 +167,8 @@ class Scene:
         for path, track in self.tracks.items():
             tracks = {
                 "position": AnimationTrack("position", "vector3", list(times), track.position[keys].tolist()),
-                "quaternion": AnimationTrack("quaternion", "quaternion", list(times), track.quaternion[keys].tolist()),
+                "quaternion": AnimationTrack("quaternion", "quaternion", list(times),
+                                             track.quaternion[keys].tolist()),
             }
             if track.scale is not None:
                 tracks["scale"] = AnimationTrack("scale", "vector3", list(times), track.scale[keys].tolist())
@@ -187,8 +193,6 @@ def build_scene(trajectory, robot=None, motion=None, progress: Progress | None =
             not the capture it was converted from.
         ProfileError: the robot or its meshes cannot be loaded.
     """
-    from ik.robot import Robot, load_robot
-
     rob = robot if isinstance(robot, Robot) else load_robot(robot or trajectory.robot)
     source = trajectory_path
     if list(trajectory.joint_names) != list(rob.joint_names):
@@ -198,15 +202,18 @@ def build_scene(trajectory, robot=None, motion=None, progress: Progress | None =
         check_source(trajectory, motion)
     model, visuals = meshes.visual_model(rob.profile.urdf)
     if model.nq != rob.model.nq:
-        raise InputError(source, None, f"the visual model of {rob.name} has nq {model.nq}, expected {rob.model.nq}")
+        raise InputError(source, None,
+                         f"the visual model of {rob.name} has nq {model.nq}, expected {rob.model.nq}")
     parts, skipped = meshes.robot_parts(visuals)
     scene = Scene(fps=float(trajectory.fps), n_frames=trajectory.n_frames, skipped=skipped)
     _add_robot(scene, model, parts, trajectory.configurations(), progress)
     _add_markers(scene, trajectory)
     if motion is not None:
         # side by side with a gap: the robot's reach to its right plus the person's reach to their left
-        robot_right = -min(float(t.position[:, 1].min()) for p, t in scene.tracks.items() if p.startswith("robot/"))
-        person_left = float(place_skeleton(trajectory, motion, rob.leg_length(), offset=0.0).positions[..., 1].max())
+        robot_right = -min(float(t.position[:, 1].min())
+                           for p, t in scene.tracks.items() if p.startswith("robot/"))
+        person_left = float(place_skeleton(trajectory, motion, rob.leg_length(),
+                                           offset=0.0).positions[..., 1].max())
         offset = max(robot_right, 0.0) + max(person_left, 0.0) + SIDE_GAP
         scene.skeleton = place_skeleton(trajectory, motion, rob.leg_length(), offset=offset)
         _add_skeleton(scene, scene.skeleton, radius=0.022 * scene.skeleton.scale / 0.8)
@@ -272,32 +279,34 @@ def _marker_material(colour: int, opacity: float = 1.0) -> mg.Material:
 
 
 def _add_ground(scene: Scene, half: float = 2.0, step: float = 0.25) -> None:
-    scene.objects["ground/floor"] = mg.Mesh(mg.Box([2 * half, 2 * half, 0.01]), mg.MeshLambertMaterial(color=0xE4E6EA))
+    scene.objects["ground/floor"] = mg.Mesh(mg.Box([2 * half, 2 * half, 0.01]),
+                                            mg.MeshLambertMaterial(color=0xE4E6EA))
     scene.placements["ground/floor"] = _translation(np.array([0.0, 0.0, -0.0052]))
     segments = []
     for t in np.arange(-half, half + 1e-9, step):
         segments += [[t, -half, 0.0], [t, half, 0.0], [-half, t, 0.0], [half, t, 0.0]]
-    scene.objects["ground/grid"] = mg.LineSegments(mg.PointsGeometry(np.asarray(segments, dtype=np.float32).T),
-                                                   mg.LineBasicMaterial(color=0xA0A6AE))
+    points = mg.PointsGeometry(np.asarray(segments, dtype=np.float32).T)
+    scene.objects["ground/grid"] = mg.LineSegments(points, mg.LineBasicMaterial(color=0xA0A6AE))
 
 
 def _add_markers(scene: Scene, trajectory) -> None:
-    from stabiliser.support import polygon_centre
-
     polygon = np.asarray(trajectory.support_polygon, dtype=float)
     n = trajectory.n_frames
     identity = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
     if len(polygon) >= 3:
         for i, a in enumerate(polygon):
             box, placement = _flat_box(a, polygon[(i + 1) % len(polygon)], 0.01, 0.002)
-            scene.objects[f"markers/support_polygon/edge_{i}"] = mg.Mesh(box, _marker_material(POLYGON_COLOUR, 0.9))
+            material = _marker_material(POLYGON_COLOUR, 0.9)
+            scene.objects[f"markers/support_polygon/edge_{i}"] = mg.Mesh(box, material)
             scene.placements[f"markers/support_polygon/edge_{i}"] = placement
         centre = polygon_centre(polygon)
-        scene.objects["markers/polygon_centre"] = mg.Mesh(mg.Cylinder(0.002, 0.009), _marker_material(0x111111))
+        scene.objects["markers/polygon_centre"] = mg.Mesh(mg.Cylinder(0.002, 0.009),
+                                                          _marker_material(0x111111))
         scene.placements["markers/polygon_centre"] = _translation(np.array([*centre, 0.003])) @ _X90
     zmp = np.asarray(trajectory.zmp, dtype=float)
     trace = np.vstack([zmp.T, np.full(n, 0.003)]).astype(np.float32)
-    scene.objects["markers/zmp_path"] = mg.Line(mg.PointsGeometry(trace), mg.LineBasicMaterial(color=ZMP_COLOUR))
+    scene.objects["markers/zmp_path"] = mg.Line(mg.PointsGeometry(trace),
+                                                mg.LineBasicMaterial(color=ZMP_COLOUR))
     disc = mg.Cylinder(0.004, 0.024)
     scene.objects["markers/zmp/disc"] = mg.Mesh(disc, _marker_material(ZMP_COLOUR))
     scene.placements["markers/zmp/disc"] = _X90
@@ -309,10 +318,12 @@ def _add_markers(scene: Scene, trajectory) -> None:
     scene.placements["markers/com_ground/disc"] = _X90
     scene.tracks["markers/com_ground"] = PoseTrack(np.column_stack([com[:, :2], np.full(n, 0.008)]), identity)
     # unit cylinder along the group's z (placement turns meshcat's y axis onto z), scaled to the CoM height
-    scene.objects["markers/com_line/rod"] = mg.Mesh(mg.Cylinder(1.0, 0.004), _marker_material(COM_COLOUR, 0.7))
+    scene.objects["markers/com_line/rod"] = mg.Mesh(mg.Cylinder(1.0, 0.004),
+                                                    _marker_material(COM_COLOUR, 0.7))
     scene.placements["markers/com_line/rod"] = _translation(np.array([0.0, 0.0, 0.5])) @ _X90
     scene.tracks["markers/com_line"] = PoseTrack(np.column_stack([com[:, :2], np.zeros(n)]), identity,
-                                                 scale=np.column_stack([np.ones((n, 2)), np.maximum(com[:, 2], 1e-6)]))
+                                                 scale=np.column_stack([np.ones((n, 2)),
+                                                                        np.maximum(com[:, 2], 1e-6)]))
 
 
 def _bone_rotation(d: np.ndarray) -> np.ndarray:

@@ -45,7 +45,8 @@ def sole_drift(robot, trajectory) -> dict[str, dict[str, np.ndarray]]:
             if k == 0:
                 start[side] = m.copy()
             out[side]["position_mm"][k] = 1e3 * np.linalg.norm(m.translation - start[side].translation)
-            out[side]["rotation_deg"][k] = np.degrees(np.linalg.norm(pin.log3(start[side].rotation.T @ m.rotation)))
+            angle = np.linalg.norm(pin.log3(start[side].rotation.T @ m.rotation))
+            out[side]["rotation_deg"][k] = np.degrees(angle)
     return out
 
 

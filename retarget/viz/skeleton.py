@@ -61,12 +61,14 @@ def check_source(trajectory, motion, path=None) -> None:
     expected = trajectory.n_frames - lead - tail + dropped
     where = path if path is not None else motion.source
     if abs(motion.fps - trajectory.fps) > 1e-6 * trajectory.fps:
-        raise InputError(where, None, f"capture runs at {motion.fps:g} fps, the trajectory at {trajectory.fps:g} fps: "
+        raise InputError(where, None,
+                         f"capture runs at {motion.fps:g} fps, the trajectory at {trajectory.fps:g} fps: "
                          "not the capture it was converted from")
     if motion.n_frames != expected:
-        raise InputError(where, None, f"capture has {motion.n_frames} frames, the trajectory expects {expected} "
-                         f"({trajectory.n_frames} frames less a {lead}-frame lead-in and a {tail}-frame lead-out): "
-                         "not its source")
+        raise InputError(where, None,
+                         f"capture has {motion.n_frames} frames, the trajectory expects {expected} "
+                         f"({trajectory.n_frames} frames less a {lead}-frame lead-in and a {tail}-frame "
+                         "lead-out): not its source")
 
 
 def frame_map(trajectory, motion: HumanMotion) -> np.ndarray:

@@ -21,9 +21,16 @@ import contextlib
 import io
 import re
 import time
+import warnings
 import webbrowser
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import umsgpack
+
+with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated ioloop shim on the way
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
 
 from retarget.errors import OptionError
 from retarget.files import atomic_write_bytes
@@ -39,8 +46,6 @@ class Viewer:
     """
 
     def __init__(self) -> None:
-        import meshcat
-
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
             self.vis = meshcat.Visualizer()
         self.url: str = self.vis.url()
@@ -145,7 +150,8 @@ def preview(trajectory, motion=None, html: str | Path | None = None, loop: bool 
     """
     if html is not None:
         html = _html_target(html)
-    scene = build_scene(trajectory, robot=robot, motion=motion, progress=progress, trajectory_path=trajectory_path)
+    scene = build_scene(trajectory, robot=robot, motion=motion, progress=progress,
+                        trajectory_path=trajectory_path)
     if html is not None:
         out = export_html(scene, html, loop=loop, max_fps=max_fps, progress=progress)
         return Preview(scene=scene, html=out, size_bytes=out.stat().st_size)
@@ -179,8 +185,6 @@ _COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9
 
 def scene_commands(html: str) -> list[dict]:
     """The meshcat commands (decoded msgpack dicts: type, path, object / animations...) in an export."""
-    import umsgpack
-
     return [umsgpack.unpackb(base64.b64decode(m.group(1))) for m in _COMMAND.finditer(html)]
 
 
