@@ -8,17 +8,37 @@ local frame of the base, as Pinocchio expects.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
 from ik.native import balance_module, unavailable_reason
 from stabiliser.zmp import multibody_zmp
 
-__all__ = ["finite_difference_motion", "trajectory_dynamics", "trajectory_zmp"]
+__all__ = ["FiniteDifferences", "TrajectoryDynamics", "finite_difference_motion", "trajectory_dynamics",
+           "trajectory_zmp"]
+
+
+class FiniteDifferences(NamedTuple):
+    """Velocities and accelerations (N, nv) of a configuration trajectory (base: local frame)."""
+
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+class TrajectoryDynamics(NamedTuple):
+    """Per frame of a configuration trajectory: velocities, accelerations (N, nv), multibody ZMP
+    (N, 2) m and centre of mass (N, 3) m (world)."""
+
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    zmp: np.ndarray
+    com: np.ndarray
 
 
 def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: float,
-                             engine: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+                             engine: str = "auto") -> FiniteDifferences:
     """Velocities and accelerations (N, nv) of a configuration trajectory (N, nq) on the manifold.
 
     Central differences inside, one-sided at the ends: v_k = (q_{k+1} (-) q_{k-1}) / 2dt,
@@ -31,12 +51,12 @@ def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: 
         module = balance_module()
         if module is not None:
             v, a = module.finite_difference_motion(model, np.ascontiguousarray(configurations, dtype=float), float(fps))
-            return np.asarray(v), np.asarray(a)
+            return FiniteDifferences(np.asarray(v), np.asarray(a))
     dt = 1.0 / fps
     steps = np.array([pin.difference(model, configurations[k], configurations[k + 1]) for k in range(n - 1)]) / dt
     if n == 1:
         zero = np.zeros((1, model.nv))
-        return zero, zero
+        return FiniteDifferences(zero, zero)
     v = np.empty((n, model.nv))
     v[0] = steps[0]
     v[-1] = steps[-1]
@@ -46,11 +66,11 @@ def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: 
     if n > 2:
         a[0] = a[1]
         a[-1] = a[-2]
-    return v, a
+    return FiniteDifferences(v, a)
 
 
 def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0,
-                        engine: str = "auto") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                        engine: str = "auto") -> TrajectoryDynamics:
     """Velocities, accelerations (:func:`finite_difference_motion`), multibody ZMP and CoM of a whole
     configuration trajectory, in one pass.
 
@@ -59,7 +79,10 @@ def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float
         engine: ``"auto"`` (compiled, ``ik.native``, when available), ``"native"`` or ``"python"``.
 
     Returns:
-        v (N, nv), a (N, nv), zmp (N, 2) m, com (N, 3) m (world).
+        :class:`TrajectoryDynamics`.
+
+    Raises:
+        RuntimeError: ``engine="native"`` where the compiled module cannot be used.
     """
     configurations = np.ascontiguousarray(configurations, dtype=float)
     module = None if engine == "python" else balance_module()
@@ -67,15 +90,15 @@ def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float
         raise RuntimeError(f"native dynamics unavailable: {unavailable_reason()}")
     if module is not None and len(configurations):
         v, a, zmp, com = module.trajectory_dynamics(model, configurations, float(fps), float(z_ground))
-        return np.asarray(v), np.asarray(a), np.asarray(zmp), np.asarray(com)
+        return TrajectoryDynamics(np.asarray(v), np.asarray(a), np.asarray(zmp), np.asarray(com))
     data = model.createData()
     v, a = finite_difference_motion(model, configurations, fps, engine="python")
     zmp = np.array([multibody_zmp(model, data, configurations[k], v[k], a[k], z_ground)
                     for k in range(len(configurations))]).reshape(-1, 2)
     com = np.array([pin.centerOfMass(model, data, q) for q in configurations]).reshape(-1, 3)
-    return v, a, zmp, com
+    return TrajectoryDynamics(v, a, zmp, com)
 
 
 def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
     """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
-    return trajectory_dynamics(model, configurations, fps, z_ground)[2]
+    return trajectory_dynamics(model, configurations, fps, z_ground).zmp

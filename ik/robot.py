@@ -12,15 +12,17 @@ velocities]. Actuated joints are the model's 1-DoF joints, in model order; :attr
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import yaml
+from scipy.optimize import minimize_scalar
 
-from ik.models import bundled_profile, example_robot_data_dir
 from ik.errors import ProfileError
+from ik.models import bundled_profile, example_robot_data_dir
 
 
 @dataclass(frozen=True)
@@ -241,8 +243,6 @@ class Robot:
         collinear; link offsets make that differ from zero (TALOS: about +8.5 degrees at the elbow,
         outside its range, which is fine for a reference geometry).
         """
-        from scipy.optimize import minimize_scalar
-
         lm = self.profile.landmarks
         m = self.model
         data = m.createData()
@@ -298,12 +298,6 @@ class Robot:
         """Indices (into :attr:`joint_names`) of the given joint names."""
         return np.array([self.joint_names.index(n) for n in names], dtype=int)
 
-    def group_of(self, joint: str) -> str:
-        for group, names in self.profile.groups.items():
-            if joint in names:
-                return group
-        return "other"
-
     def configuration(self, joint_positions: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """(nq,) configuration from (J,) joint angles and an optional (7,) base pose [xyz, quat xyzw]."""
         q = self.q_standing.copy()
@@ -353,8 +347,6 @@ def sole_from_contact_spheres(urdf: str | Path, link: str) -> tuple[float, tuple
         x spans the sphere centres; y is the narrowest half-width over the front and back pairs
         (the largest rectangle inside the contact hull).
     """
-    import xml.etree.ElementTree as ET
-
     root = ET.parse(str(urdf)).getroot()
     for node in root.iter("link"):
         if node.get("name") != link:

@@ -6,7 +6,10 @@ Problem at one configuration (``v`` (nv,) the model velocity):
 * secondary: ``v`` close to ``v_sec`` (nv,) -- the imitation velocity (posture tracking with
   feedforward), optionally weighted per coordinate by ``w`` (nv,);
 * bounds: ``lower <= v <= upper`` (nv,) -- joint velocity limits and the position limits reached in
-  one step (``(q_min - q) / dt`` ...); +-inf for the free-flyer coordinates.
+  one step (``(q_min - q) / dt`` ...); +-inf for the free-flyer coordinates
+  (:class:`ik.limits.Bounds`);
+* inequalities: ``G v <= h`` -- the ZMP and friction limits (:class:`ik.limits.Constraint`, in
+  order of importance: when the problem is infeasible the last one is dropped first).
 
 Solvers:
 
@@ -17,27 +20,31 @@ Solvers:
 * :class:`QPSolver` (``"qp"``, proxsuite): ``min 1/2 ||W (v - v_sec)||^2 + 1/2 eps ||v||^2`` subject
   to ``A v = b`` and the bounds, so limits hold by construction. If the primary task cannot be met
   inside the bounds, the CoM rows move into the objective with a large weight (the soles stay
-  equality constraints), then the friction constraint is dropped, then the ZMP constraint, then the
-  soles become soft too; any
-  such step is flagged ``relaxed`` and counted in the summary.
+  equality constraints), then the inequalities are dropped from the last (friction, then the ZMP),
+  then the soles become soft too; any such step is flagged ``relaxed`` and counted in the summary.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from proxsuite import proxqp
 
+from ik.limits import Bounds, Constraint, stack
 from stabiliser.errors import OptionError
+
+#: a bound beyond this (rad/s, m/s) counts as none: proxsuite takes finite box bounds
+_FREE = 1e6
 
 
 @dataclass
 class SolverResult:
-    """Velocity (nv,) and diagnostics: whether the primary task was relaxed, the primary residual."""
+    """The velocity v (nv,) of a step, and whether the primary task (or an inequality) was relaxed."""
 
     velocity: np.ndarray
     relaxed: bool = False
-    residual: float = 0.0
 
 
 def damped_pinv(a: np.ndarray, damping: float = 1e-6, manipulability_threshold: float = 1e-3) -> np.ndarray:
@@ -81,7 +88,7 @@ class PseudoInverseSolver:
     """The paper's pseudo-inverse two-task solution (eq. 13).
 
     ``v = A# b + (I - A# A) v_sec`` is evaluated as ``v_sec + A# (b - A v_sec)``: the same vector,
-    without forming the null-space projector.
+    without forming the null-space projector. Bounds, weights and inequalities are not used.
     """
 
     name = "pinv"
@@ -89,85 +96,85 @@ class PseudoInverseSolver:
     def __init__(self, damping: float = 1e-6):
         self.damping = damping
 
-    def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
-              h: np.ndarray | None = None) -> SolverResult:
-        v = v_sec + damped_solve(a, b - a @ v_sec, damping=self.damping)
-        return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
+    def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
+              weights: np.ndarray | None = None, com_rows: int = 3,
+              inequalities: Sequence[Constraint] = ()) -> SolverResult:
+        """The step for primary rows ``a`` (m, nv), ``b`` (m,) and imitation ``v_sec`` (nv,)."""
+        return SolverResult(v_sec + damped_solve(a, b - a @ v_sec, damping=self.damping), False)
 
 
 class QPSolver:
-    """Primary tasks as equality constraints, imitation as the objective, limits as bounds (proxsuite)."""
+    """Primary tasks as equality constraints, imitation as the objective, limits as bounds (proxsuite).
+
+    The last solution warm-starts the next QP (one solver per tracker).
+    """
 
     name = "qp"
 
-    def __init__(self, regularisation: float = 1e-6, relax_weight: float = 1e4):
+    def __init__(self, regularisation: float = 1e-6, relax_weight: float = 1e4, preconditioner: bool = True):
         self.regularisation = regularisation
         self.relax_weight = relax_weight
+        self.preconditioner = preconditioner     # proxsuite's Ruiz equilibration
         self._warm: np.ndarray | None = None
 
-    def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              weights: np.ndarray | None = None, com_rows: int = 3, g: np.ndarray | None = None,
-              h: np.ndarray | None = None, g2: np.ndarray | None = None, h2: np.ndarray | None = None) -> SolverResult:
-        """Solve; ``g v <= h`` (the ZMP constraint) and ``g2 v <= h2`` (friction) are extra hard
-        inequalities; when the problem is infeasible, friction goes before the ZMP constraint."""
+    def solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
+              weights: np.ndarray | None = None, com_rows: int = 3,
+              inequalities: Sequence[Constraint] = ()) -> SolverResult:
+        """The step for primary rows ``a`` (m, nv), ``b`` (m,) (the first ``com_rows`` the CoM, the
+        first to go soft), imitation ``v_sec`` (nv,) with ``weights`` (nv,) (default ones), the bounds
+        and the inequalities (hard; when the problem is infeasible the last goes first)."""
         n = a.shape[1]
         w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
         hess = np.diag(w + self.regularisation)
         grad = -(w * v_sec)
-        big = 1e6
-        lo = np.where(np.isfinite(lower), lower, -big)
-        hi = np.where(np.isfinite(upper), upper, big)
+        lo, hi = self._finite(bounds)
         # fast path: the equality-constrained optimum (one small factorisation) is the QP's
         # solution whenever it already satisfies the bounds and the inequalities
-        g_all, h_all = g, h
-        if g2 is not None:
-            g_all = g2 if g is None else np.vstack([g, g2])
-            h_all = h2 if h is None else np.concatenate([h, h2])
+        every = stack(inequalities)
         v = self._equality_optimum(w + self.regularisation, v_sec * w / (w + self.regularisation), a, b)
         if (v is not None and np.all(v >= lo) and np.all(v <= hi)
-                and (g_all is None or np.all(g_all @ v <= h_all))):
+                and (every is None or np.all(every.G @ v <= every.h))):
             self._warm = v
-            return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
-        # (rows of A made soft, inequalities kept): all hard; CoM soft; CoM soft without friction;
-        # CoM soft without the ZMP constraint; everything soft (the soles too) as the last resort.
+            return SolverResult(v, False)
+        # (rows of A made soft, inequalities kept): all hard; CoM soft; CoM soft without the last
+        # inequality, ... without any; everything soft (the soles too) as the last resort.
         m = a.shape[0]
-        attempts = [(0, g_all, h_all), (com_rows, g_all, h_all)]
-        if g2 is not None and g is not None:
-            attempts.append((com_rows, g, h))
-        if g_all is not None:
-            attempts.append((com_rows, None, None))
-        attempts.append((m, None, None))
-        for soft, gi, hi_ in attempts:
-            v = self._qp(hess, grad, a, b, lo, hi, gi, hi_, soft)
+        attempts = [(0, every), (com_rows, every)]
+        attempts += [(com_rows, stack(inequalities[:k])) for k in range(len(inequalities) - 1, -1, -1)]
+        attempts.append((m, None))
+        for soft, kept in attempts:
+            v = self._qp(hess, grad, a, b, lo, hi, kept, soft)
             if v is None:
                 continue
-            residual = float(np.linalg.norm(a @ v - b))
             if soft < m and float(np.linalg.norm(a[soft:] @ v - b[soft:])) > 1e-6:
                 continue
             self._warm = v
-            dropped = g_all is not None and (gi is None or len(gi) < len(g_all))
-            return SolverResult(np.clip(v, lo, hi), soft > 0 or dropped, residual)
+            dropped = every is not None and (kept is None or kept.rows < every.rows)
+            return SolverResult(np.clip(v, lo, hi), soft > 0 or dropped)
         self._warm = None
-        return SolverResult(np.clip(v_sec, lo, hi), True, float(np.linalg.norm(a @ v_sec - b)))
+        return SolverResult(np.clip(v_sec, lo, hi), True)
 
-    def equality_step(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    def equality_step(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
                       weights: np.ndarray | None = None) -> SolverResult | None:
         """The equality-constrained optimum (no inequalities) if it lies inside the bounds, else None.
         Nothing is remembered (see :meth:`accept`)."""
         n = a.shape[1]
         w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
-        big = 1e6
-        lo = np.where(np.isfinite(lower), lower, -big)
-        hi = np.where(np.isfinite(upper), upper, big)
+        lo, hi = self._finite(bounds)
         v = self._equality_optimum(w + self.regularisation, v_sec * w / (w + self.regularisation), a, b)
         if v is None or np.any(v < lo) or np.any(v > hi):
             return None
-        return SolverResult(v, False, float(np.linalg.norm(a @ v - b)))
+        return SolverResult(v, False)
 
     def accept(self, v: np.ndarray) -> None:
         """Take ``v`` as this frame's solution (the next QP's warm start)."""
         self._warm = v
+
+    @staticmethod
+    def _finite(bounds: Bounds) -> tuple[np.ndarray, np.ndarray]:
+        """The bounds with +-inf replaced by +-1e6."""
+        return (np.where(np.isfinite(bounds.lower), bounds.lower, -_FREE),
+                np.where(np.isfinite(bounds.upper), bounds.upper, _FREE))
 
     @staticmethod
     def _equality_optimum(diag: np.ndarray, target: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
@@ -181,9 +188,10 @@ class QPSolver:
         lam = np.linalg.solve(factor.T, np.linalg.solve(factor, b - a @ target))
         return target + inv * (a.T @ lam)
 
-    def _qp(self, hess, grad, a, b, lo, hi, g, h, soft: int):
-        from proxsuite import proxqp
-
+    def _qp(self, hess: np.ndarray, grad: np.ndarray, a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            inequality: Constraint | None, soft: int) -> np.ndarray | None:
+        """proxsuite's solution with the first ``soft`` rows of A in the objective (weight
+        ``relax_weight``), the rest as equalities; None unless solved inside the bounds and rows."""
         n = a.shape[1]
         if soft:
             a_soft, b_soft = a[:soft], b[:soft]
@@ -194,26 +202,27 @@ class QPSolver:
                 a, b = None, None
         c = np.eye(n)
         c_lo, c_hi = lo, hi
-        if g is not None:
-            c = np.vstack([c, g])
-            c_lo = np.concatenate([lo, np.full(len(h), -1e12)])
-            c_hi = np.concatenate([hi, h])
-        guess = proxqp.InitialGuess.WARM_START if self._warm is not None else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        if inequality is not None:
+            c = np.vstack([c, inequality.G])
+            c_lo = np.concatenate([lo, np.full(inequality.rows, -1e12)])
+            c_hi = np.concatenate([hi, inequality.h])
+        guess = (proxqp.InitialGuess.WARM_START if self._warm is not None
+                 else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS)
         res = proxqp.dense.solve(hess, grad, a, b, c, c_lo, c_hi, x=self._warm, eps_abs=1e-9, max_iter=4000,
-                                 initial_guess=guess)
+                                 initial_guess=guess, compute_preconditioner=self.preconditioner)
         if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None
         v = np.asarray(res.x)
         tol = 1e-6
         if np.any(v < lo - tol) or np.any(v > hi + tol):
             return None
-        if g is not None and np.any(g @ v > h + 1e-6 * (1 + np.abs(h))):
+        if inequality is not None and np.any(inequality.G @ v > inequality.h + 1e-6 * (1 + np.abs(inequality.h))):
             return None
         return v
 
 
-def make_solver(name: str):
-    """``"qp"`` or ``"pinv"``."""
+def make_solver(name: str) -> QPSolver | PseudoInverseSolver:
+    """``"qp"`` or ``"pinv"``, with the default settings."""
     if name == "qp":
         return QPSolver()
     if name == "pinv":

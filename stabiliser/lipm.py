@@ -18,11 +18,10 @@ and the paper's integral P-control on the measured (multibody) ZMP shifts the Co
 measured ZMP sits on the polygon centre, removing the offset that arm motion and angular momentum
 cause. With ``k_xi = 0`` and the integral term alone this reduces to the paper's structure.
 
-Gains (defaults work on every real clip, both robots):
+Gains (:class:`LipmGains`; how the defaults were chosen: docs/balance.md):
 * ``gamma`` = 0.5 1/s: ZMP integral gain (time constant 2 s). The measured ZMP arrives one frame
   late (it needs the next configuration for its acceleration), so a brisk integral destabilises
-  the loop: on the real clips gamma = 5 diverged, 2 cost 5-10 mm of mean ZMP-centre distance
-  against 0.5;
+  the loop;
 * ``k_xi`` = 4.0 1/s: DCM convergence rate (time constant 0.25 s);
 * ``com_height``: z_c, the standing CoM height (m), from the robot; ``variable_height`` uses
   w2 = (z_com'' + g) / (z_com - z_ground) instead.
@@ -31,6 +30,7 @@ Gains (defaults work on every real clip, both robots):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -50,6 +50,14 @@ class LipmGains:
     def __post_init__(self) -> None:
         if self.gamma < 0 or self.k_xi < 0 or self.integral_limit < 0:
             raise OptionError(f"LIPM gains must be >= 0, got gamma={self.gamma}, k_xi={self.k_xi}")
+
+
+class LipmStep(NamedTuple):
+    """One :meth:`LipmController.step`: the CoM velocity reference (2,) m/s for the next frame and
+    the reference CoM acceleration (2,) m/s^2 (x, y, world)."""
+
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
 
 
 @dataclass
@@ -82,7 +90,7 @@ class LipmController:
         return GRAVITY / self.com_height
 
     def step(self, com: np.ndarray, com_vel: np.ndarray, zmp_measured: np.ndarray | None,
-             com_acc_z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+             com_acc_z: float = 0.0) -> LipmStep:
         """Advance one frame.
 
         Args:
@@ -90,7 +98,7 @@ class LipmController:
             zmp_measured: (2,) latest measured (multibody) ZMP, or None before one is known.
 
         Returns:
-            (com_velocity_ref (2,) m/s for the next frame, com_acc_ref (2,) m/s^2).
+            the CoM velocity and acceleration references (:class:`LipmStep`).
         """
         g = self.gains
         w2 = self.w2(com, com_acc_z)
@@ -102,4 +110,4 @@ class LipmController:
         xi = com[:2] + com_vel[:2] / omega
         self.zmp_ref = xi + (g.k_xi / omega) * (xi - target)
         acc = w2 * (com[:2] - self.zmp_ref)
-        return com_vel[:2] + acc * self.dt, acc
+        return LipmStep(com_vel[:2] + acc * self.dt, acc)

@@ -13,7 +13,7 @@ and its tangential force and yaw moment within friction. The bound on the total 
 ZMP in the convex hull of the soles, the total tangential force and yaw moment within
 ``mu f_z``) is looser: it lets a nearly unloaded foot be asked for tangential force it cannot
 hold, and the foot slides. The feet are fixed for a whole clip, so the cone is computed once, in
-face form ``R w <= 0`` (the form the balance QP takes, like :func:`stabiliser.zmp.zmp_rows`).
+face form ``R w <= 0`` (the form the balance QP takes, like :func:`stabiliser.zmp.halfplane_rows`).
 """
 
 from __future__ import annotations

@@ -11,12 +11,20 @@ to the world origin, (f, n), the ZMP on the ground plane is
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
-from stabiliser.support import halfplanes
-
 GRAVITY = 9.81
+
+
+class LinearisedWrench(NamedTuple):
+    """The ground wrench [f, n] (6,) (world origin, world frame; N, N m) as an affine function of the
+    model velocity v (nv,): ``slope @ v + constant``; slope (6, nv), constant (6,)."""
+
+    slope: np.ndarray
+    constant: np.ndarray
 
 
 def lipm_zmp(com: np.ndarray, com_acc: np.ndarray, z_ground: float = 0.0, variable_height: bool = False,
@@ -57,17 +65,18 @@ def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
 
 
 def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
-                      v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                      v_guess: np.ndarray | None = None) -> LinearisedWrench:
     """The ground wrench of frame k as an affine function of the velocity chosen there: ``W v + w0``.
 
     The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central
     velocity ``(v_prev + v) / 2`` and acceleration ``(v - v_prev) / dt`` (the differences the
-    reported ZMP uses, :func:`ik.dynamics.finite_difference_motion`); the base rows of RNEA are linearised in
-    ``v`` about ``v_guess`` (default ``v_prev``; mass matrix and RNEA velocity derivatives), then
-    moved to the world origin. Re-linearising about the solution (sequential QP) makes it exact.
+    reported ZMP uses: central differences on the configuration manifold); the base rows of RNEA are
+    linearised in ``v`` about ``v_guess`` (default ``v_prev``; mass matrix and RNEA velocity
+    derivatives), then moved to the world origin. Re-linearising about the solution (sequential QP)
+    makes it exact.
 
-    Returns:
-        W (6, nv), w0 (6,): wrench [f, n] at the world origin, world frame (N, N m).
+    Args:
+        q: (nq,) configuration of frame k. v_prev: (nv,) the velocity that led into it. dt: frame period, s.
     """
     v_g = v_prev if v_guess is None else v_guess
     v_c = 0.5 * (v_prev + v_g)
@@ -84,7 +93,7 @@ def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: n
     to_world[3:, 3:] = rot
     to_world[3:, :3] = skew @ rot
     w = to_world @ slope
-    return w, to_world @ (tau_g - slope @ v_g)
+    return LinearisedWrench(w, to_world @ (tau_g - slope @ v_g))
 
 
 def halfplane_rows(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -98,12 +107,6 @@ def halfplane_rows(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     rows[:, 3] = normals[:, 1]
     rows[:, 4] = -normals[:, 0]
     return rows
-
-
-def zmp_rows(polygon: np.ndarray, margin: float) -> np.ndarray:
-    """Rows R (K, 6) with ``R w <= 0`` iff the ZMP of wrench w is ``margin`` inside the polygon."""
-    normals, offsets = halfplanes(polygon)
-    return halfplane_rows(normals, offsets - margin)
 
 
 def friction_rows(centre: np.ndarray, friction: float, yaw_radius: float) -> np.ndarray:
@@ -129,20 +132,3 @@ def friction_rows(centre: np.ndarray, friction: float, yaw_radius: float) -> np.
     rows[4] = yaw
     rows[5] = np.array([-cy, cx, -friction * yaw_radius, 0.0, 0.0, -1.0])
     return rows
-
-
-def zmp_constraint(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
-                   polygon: np.ndarray, margin: float, v_guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Linear constraint ``G v <= h`` keeping the multibody ZMP of frame k ``margin`` inside the polygon
-    (:func:`linearised_wrench` and :func:`zmp_rows`).
-
-    Args:
-        polygon: (K, 2) support polygon, counter-clockwise, world, m.
-        margin: required distance from the boundary, m.
-
-    Returns:
-        G (K, nv), h (K,).
-    """
-    w, w0 = linearised_wrench(model, data, q, v_prev, dt, v_guess)
-    rows = zmp_rows(polygon, margin)
-    return rows @ w, -rows @ w0

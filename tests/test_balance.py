@@ -4,10 +4,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ik.balance import BalanceOptions, track
-from ik.robot import load_robot
-from stabiliser.support import signed_distance
+from ik.balance import BalanceOptions, BalanceTracker, track
 from ik.dynamics import trajectory_zmp
+from ik.robot import load_robot
+from stabiliser.errors import OptionError
+from stabiliser.support import signed_distance
 
 
 def arm_motion(robot, n=150, fps=30.0):
@@ -49,18 +50,15 @@ def test_feet_fixed_zmp_inside_limits_held(name, solver):
 
 
 def test_twist_bound_from_the_profile_or_the_options():
-    from ik.balance import BalanceTracker
-    from retarget.errors import OptionError
-
     talos, g1 = load_robot("talos"), load_robot("g1")
-    assert BalanceTracker(talos, 30.0, talos.q_standing)._twist_rows is not None      # profile: 0.01 m
-    assert BalanceTracker(g1, 30.0, g1.q_standing)._twist_rows is None               # profile: none
+    assert len(BalanceTracker(talos, 30.0, talos.q_standing).parameters.twist_rows) == 6    # profile: 0.01 m
+    assert len(BalanceTracker(g1, 30.0, g1.q_standing).parameters.twist_rows) == 0         # profile: none
     off = BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius=None))
-    assert off._twist_rows is None
+    assert len(off.parameters.twist_rows) == 0
     wide = BalanceTracker(g1, 30.0, g1.q_standing, BalanceOptions(twist_radius=0.02))
-    assert wide._twist_rows is not None
+    assert len(wide.parameters.twist_rows) == 6
     # the twist rows bound the vertical moment with the small lever: 0.7 x 0.02 x f_z
-    assert wide._twist_rows[4, 2] == pytest.approx(-0.7 * 0.02)
+    assert wide.parameters.twist_rows[4, 2] == pytest.approx(-0.7 * 0.02)
     with pytest.raises(OptionError, match="twist radius"):
         BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius="wide"))
     with pytest.raises(OptionError, match="twist radius"):

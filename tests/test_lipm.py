@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from retarget.errors import OptionError
+from stabiliser.errors import OptionError
 from stabiliser.lipm import LipmController, LipmGains
 from stabiliser.zmp import GRAVITY
 

@@ -9,9 +9,12 @@ import pytest
 
 import ik.native
 from ik.balance import BalanceOptions, BalanceTracker, track
+from ik.balance_parameters import FIELD_NAMES, BalanceParameters
+from ik.balance_step import TrackedFrames
+from ik.dynamics import TrajectoryDynamics, trajectory_dynamics
+from ik.native.balance_step import compiled_parameters
 from ik.robot import load_robot
-from retarget.errors import OptionError
-from ik.dynamics import trajectory_dynamics
+from stabiliser.errors import OptionError
 from tests.conftest import DATA, converted, require
 
 needs_native = pytest.mark.skipif(ik.native.balance_module() is None,
@@ -69,7 +72,7 @@ def test_tracker_state_is_shared_by_step_and_run():
     a = BalanceTracker(robot, 50.0, robot.q_standing, BalanceOptions(engine="native"))
     b = BalanceTracker(robot, 50.0, robot.q_standing, BalanceOptions(engine="python"))
     assert (a.engine, b.engine) == ("native", "python")
-    qs, coms, zmp_ref = a.run(q[:30], qd[:30])
+    qs = a.run(q[:30], qd[:30]).configurations
     for k in range(29):
         b.step(q[k], qd[k + 1])
     assert np.allclose(qs[-1], b.q, atol=1e-9) and np.allclose(a.com, b.com, atol=1e-9)
@@ -101,3 +104,33 @@ def test_trajectory_dynamics_native_equals_python():
     nat = trajectory_dynamics(robot.model, qs, 50.0, engine="native")
     for a, b in zip(py, nat, strict=True):
         assert a.shape == b.shape and np.abs(a - b).max() < 1e-9
+
+
+@needs_native
+def test_compiled_parameters_are_the_dataclass_fields():
+    """One declaration of the parameters: the C++ struct exposes exactly the dataclass's fields, in order."""
+    module = ik.native.balance_module()
+    assert tuple(module.BalanceParameters.field_names) == FIELD_NAMES
+    exposed = {name for name, value in vars(module.BalanceParameters).items() if isinstance(value, property)}
+    assert exposed == set(FIELD_NAMES)
+    # every field crosses the boundary unchanged
+    robot = load_robot("g1")
+    params = BalanceTracker(robot, 30.0, robot.q_standing, BalanceOptions(load_share=0.2)).parameters
+    assert isinstance(params, BalanceParameters)
+    compiled = compiled_parameters(module, params)
+    for name in FIELD_NAMES:
+        assert np.array_equal(np.asarray(getattr(compiled, name)), np.asarray(getattr(params, name))), name
+
+
+@needs_native
+@pytest.mark.parametrize("engine", ["python", "native"])
+def test_results_are_named(engine):
+    robot = load_robot("talos")
+    q = np.tile(robot.joint_positions(robot.q_standing), (5, 1))
+    tracker = BalanceTracker(robot, 50.0, robot.q_standing, BalanceOptions(engine=engine))
+    frames = tracker.run(q, np.zeros_like(q))
+    assert isinstance(frames, TrackedFrames)
+    assert frames.configurations.shape == (5, robot.model.nq) and frames.com.shape == (5, 3)
+    assert frames.zmp_reference.shape == (5, 2)
+    dyn = trajectory_dynamics(robot.model, frames.configurations, 50.0, engine=engine)
+    assert isinstance(dyn, TrajectoryDynamics) and dyn.zmp.shape == (5, 2) and dyn.com.shape == (5, 3)

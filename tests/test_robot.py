@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 import yaml
 
+from ik.errors import ProfileError
 from ik.models import bundled_profile, bundled_robots, example_robot_data_dir
 from ik.robot import load_robot, sole_from_contact_spheres
-from retarget.errors import ProfileError
 
 
 def test_example_robot_data_is_found():

@@ -15,12 +15,12 @@ def robot():
 
 def numeric_jacobian(task, model, q, eps=1e-6):
     c0 = Configuration(model, q)
-    e0 = task.error(c0)
+    e0 = task.compute_error(c0)
     jac = np.zeros((len(e0), model.nv))
     for i in range(model.nv):
         dv = np.zeros(model.nv)
         dv[i] = eps
-        jac[:, i] = (task.error(Configuration(model, pin.integrate(model, q, dv))) - e0) / eps
+        jac[:, i] = (task.compute_error(Configuration(model, pin.integrate(model, q, dv))) - e0) / eps
     return jac
 
 
@@ -33,7 +33,7 @@ def test_com_task(robot):
     q = perturbed(robot)
     task = ComTask(target=np.zeros(3))
     c = Configuration(robot.model, q)
-    assert np.allclose(task.jacobian(c), numeric_jacobian(task, robot.model, q), atol=1e-5)
+    assert np.allclose(task.compute_jacobian(c), numeric_jacobian(task, robot.model, q), atol=1e-5)
 
 
 def test_frame_task(robot):
@@ -43,16 +43,16 @@ def test_frame_task(robot):
     target = c.frame_placement(fid).copy()
     task = FrameTask(fid, target)
     # at the target the log6 Jacobian is the frame Jacobian
-    assert np.allclose(task.jacobian(c), numeric_jacobian(task, robot.model, q), atol=1e-5)
-    assert np.allclose(task.error(c), 0.0)
+    assert np.allclose(task.compute_jacobian(c), numeric_jacobian(task, robot.model, q), atol=1e-5)
+    assert np.allclose(task.compute_error(c), 0.0)
 
 
 def test_posture_and_base_tasks(robot):
     q = perturbed(robot)
     posture = PostureTask(robot.idx_q, robot.idx_v, robot.joint_positions(q), np.zeros(robot.n_joints))
     c = Configuration(robot.model, q)
-    assert np.allclose(posture.jacobian(c), numeric_jacobian(posture, robot.model, q), atol=1e-5)
+    assert np.allclose(posture.compute_jacobian(c), numeric_jacobian(posture, robot.model, q), atol=1e-5)
     rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
     base = BaseOrientationTask(rot)
-    assert np.allclose(base.jacobian(c), numeric_jacobian(base, robot.model, q), atol=1e-5)
-    assert np.allclose(posture.desired(c), 0.0)
+    assert np.allclose(base.compute_jacobian(c), numeric_jacobian(base, robot.model, q), atol=1e-5)
+    assert np.allclose(posture.compute_desired_velocity(c), 0.0)

@@ -1,12 +1,14 @@
-"""stabiliser.zmp: LIPM and multibody ZMP, the linearised ZMP constraint."""
+"""stabiliser.zmp: LIPM and multibody ZMP, the linearised wrench and the ZMP constraint on it."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from ik.robot import load_robot
 from ik.dynamics import finite_difference_motion, trajectory_zmp
-from stabiliser.zmp import lipm_zmp, multibody_zmp, zmp_constraint
+from ik.limits import ZmpLimit
+from ik.robot import load_robot
+from stabiliser.support import halfplanes
+from stabiliser.zmp import contact_wrench, linearised_wrench, lipm_zmp, multibody_zmp
 
 
 @pytest.fixture(scope="module")
@@ -51,12 +53,16 @@ def test_constraint_exact_at_its_linearisation_point(talos):
     v_prev = rng.normal(0, 0.3, m.nv)
     v = v_prev + rng.normal(0, 0.3, m.nv)
     poly = np.array([[-0.11, -0.15], [0.1, -0.15], [0.1, 0.15], [-0.11, 0.15]])
-    g, h = zmp_constraint(m, data, q, v_prev, 0.01, poly, margin=0.02, v_guess=v)
+    normals, offsets = halfplanes(poly)
+    limit = ZmpLimit(normals, offsets, np.zeros((0, 2)), np.zeros(0))
+    wrench = linearised_wrench(m, data, q, v_prev, 0.01, v_guess=v)
+    constraint = limit.compute_constraint(wrench, np.zeros(m.nv), margin=0.02)
+    g, h = constraint.G, constraint.h
+    # the linearisation is exact at its point
+    exact = contact_wrench(m, data, q, 0.5 * (v_prev + v), (v - v_prev) / 0.01)
+    assert wrench.slope @ v + wrench.constant == pytest.approx(exact, rel=1e-8, abs=1e-6)
     zmp = multibody_zmp(m, data, q, 0.5 * (v_prev + v), (v - v_prev) / 0.01)
     # g v - h = for each edge (n . p - (d - margin)) * f_z : its sign says inside / outside
-    from stabiliser.support import halfplanes
-
-    normals, offsets = halfplanes(poly)
     fz = pin.rnea(m, data, q, 0.5 * (v_prev + v), (v - v_prev) / 0.01)[:6]
     fz = (data.liMi[1].act(pin.Force(fz))).linear[2]
     expected = (normals @ zmp - (offsets - 0.02)) * fz

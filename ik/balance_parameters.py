@@ -1,0 +1,202 @@
+"""Every number the balance step needs, declared once: :class:`BalanceParameters`.
+
+Both implementations of the step read this one object: the Python engine (:mod:`ik.balance_step`)
+directly, the compiled one (:mod:`ik.native.balance_step`) through the C++ struct
+``BalanceParameters`` that is bound field by field (ik/native/balance_parameters.hpp lists the same
+names in the same order, with their C++ types; ``ik.native`` refuses a compiled module whose list
+differs). :func:`balance_parameters` computes them from the robot, the frame rate, the start
+configuration and the user's :class:`~ik.balance_options.BalanceOptions`.
+
+World frame, z up, ground z = 0; v (nv,) is the free flyer's linear and angular velocity in the
+base frame, then the joint rates; lengths m, angles rad, times s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pinocchio as pin
+
+from ik.balance_options import BalanceOptions
+from ik.robot import Robot
+from ik.solvers import PseudoInverseSolver, QPSolver, make_solver
+from ik.tasks import Configuration
+from stabiliser.errors import OptionError
+from stabiliser.support import halfplanes, polygon_centre, support_polygon
+from stabiliser.wrench_cone import feet_wrench_cone
+from stabiliser.zmp import friction_rows
+
+
+@dataclass(frozen=True)
+class BalanceParameters:
+    """The fixed numbers of one balanced tracking (a clip, or a stream). J: actuated joints.
+
+    Attributes:
+        fps: frame rate, Hz (the step is ``1 / fps`` s).
+        sole_frames: (2,) int32 Pinocchio frame ids of the left and right soles.
+        sole_target_0, sole_target_1: (4, 4) homogeneous placements (world) the soles are held at.
+        sole_gain: sole placement error feedback, 1/s.
+        com_height_gain: CoM height feedback, 1/s. com_height: the CoM height held, m.
+        posture_gain: imitation posture feedback, 1/s. base_gain: base orientation feedback, 1/s.
+        idx_q, idx_v: (J,) int32 the actuated joints' indices in q and v.
+        lower, upper: (J,) joint position limits, rad. vmax: (J,) joint velocity limits used, rad/s.
+        weights: (nv,) imitation objective weights of v.
+        normals, offsets: (K, 2), (K,) the support polygon's half-planes ``normals @ p <= offsets`` (m).
+        share_normals, share_offsets: (L, 2), (L,) the load-sharing half-planes (L = 0: none).
+        friction_rows: (M, 6) the friction cone ``R w <= 0`` of the ground wrench (M = 0: none).
+        twist_rows: (6, 6) the friction cone with the small twist lever, tried first (0 rows: none).
+        zmp_margin: ZMP distance kept inside the polygon, m (0: no ZMP constraint).
+        zmp_iterations: at most this many sequential-QP linearisations per frame.
+        use_qp: the QP solver (False: the damped pseudo-inverse).
+        sole_projection: one Gauss-Newton correction of the soles after each step.
+        centre: (2,) the support polygon centre (the stabiliser's target), m.
+        gamma: ZMP integral gain, 1/s. k_xi: DCM gain, 1/s. integral_limit: integral clamp, m.
+        variable_height: the LIPM's omega from the current CoM height. z_ground: ground height, m.
+        regularisation: QP Tikhonov term on v. relax_weight: QP weight of rows made soft.
+        pinv_damping: pseudo-inverse damping. qp_preconditioner: proxsuite's Ruiz equilibration.
+    """
+
+    fps: float
+    sole_frames: np.ndarray
+    sole_target_0: np.ndarray
+    sole_target_1: np.ndarray
+    sole_gain: float
+    com_height_gain: float
+    com_height: float
+    posture_gain: float
+    base_gain: float
+    idx_q: np.ndarray
+    idx_v: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    vmax: np.ndarray
+    weights: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+    share_normals: np.ndarray
+    share_offsets: np.ndarray
+    friction_rows: np.ndarray
+    twist_rows: np.ndarray
+    zmp_margin: float
+    zmp_iterations: int
+    use_qp: bool
+    sole_projection: bool
+    centre: np.ndarray
+    gamma: float
+    k_xi: float
+    integral_limit: float
+    variable_height: bool
+    z_ground: float
+    regularisation: float
+    relax_weight: float
+    pinv_damping: float
+    qp_preconditioner: bool
+
+
+#: the field names, in order: the compiled struct exposes exactly these
+FIELD_NAMES = tuple(f.name for f in fields(BalanceParameters))
+
+
+def sole_polygon(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Support polygon (K, 2) (world, m, counter-clockwise) of both soles at configuration q (nq,)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    corners = []
+    for side, fid in robot.sole_frame_ids.items():
+        placement = data.oMf[fid]
+        local = robot.profile.soles[side].corners()
+        corners.append(local @ placement.rotation.T + placement.translation)
+    return support_polygon(corners)
+
+
+def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: np.ndarray,
+                       options: BalanceOptions) -> BalanceParameters:
+    """The parameters of a tracking that starts at ``start`` (both soles flat on the ground) with
+    support polygon ``polygon`` (K, 2) (:func:`sole_polygon`), at ``fps`` Hz.
+
+    Raises:
+        OptionError: an unknown solver or an impossible twist radius.
+    """
+    opts, model = options, robot.model
+    solver = make_solver(opts.solver)
+    qp = solver if isinstance(solver, QPSolver) else QPSolver()
+    pinv = solver if isinstance(solver, PseudoInverseSolver) else PseudoInverseSolver()
+    sole_ids = list(robot.sole_frame_ids.values())
+    centre = polygon_centre(polygon)
+    normals, offsets = halfplanes(polygon)
+    sole_xy = [start.frame_placement(fid).translation[:2] for fid in sole_ids]
+    yaw_radius = 0.5 * float(np.linalg.norm(sole_xy[0] - sole_xy[1]))
+    share_normals, share_offsets = _load_share_halfplanes(sole_xy, yaw_radius, opts.load_share)
+    friction = _friction_cone(robot, start, centre, yaw_radius, opts)
+    twist = _twist_cone(robot, centre, yaw_radius, opts)
+    lipm = opts.lipm
+    return BalanceParameters(
+        fps=float(fps),
+        sole_frames=np.array(sole_ids, dtype=np.int32),
+        sole_target_0=start.frame_placement(sole_ids[0]).homogeneous,
+        sole_target_1=start.frame_placement(sole_ids[1]).homogeneous,
+        sole_gain=float(opts.sole_gain * fps), com_height_gain=float(opts.com_height_gain),
+        com_height=float(start.com[2]), posture_gain=float(opts.posture_gain), base_gain=float(opts.base_gain),
+        idx_q=robot.idx_q.astype(np.int32), idx_v=robot.idx_v.astype(np.int32),
+        lower=robot.lower.astype(float), upper=robot.upper.astype(float),
+        vmax=(opts.velocity_margin * robot.velocity_limit).astype(float),
+        weights=_imitation_weights(robot, model.nv, opts.base_weight),
+        normals=np.asarray(normals, dtype=float), offsets=np.asarray(offsets, dtype=float),
+        share_normals=share_normals, share_offsets=share_offsets,
+        friction_rows=np.zeros((0, 6)) if friction is None else np.asarray(friction, dtype=float),
+        twist_rows=np.zeros((0, 6)) if twist is None else np.asarray(twist, dtype=float),
+        zmp_margin=float(opts.zmp_margin), zmp_iterations=int(opts.zmp_iterations),
+        use_qp=opts.solver == "qp", sole_projection=bool(opts.sole_projection),
+        centre=np.asarray(centre, dtype=float), gamma=float(lipm.gamma), k_xi=float(lipm.k_xi),
+        integral_limit=float(lipm.integral_limit), variable_height=bool(lipm.variable_height), z_ground=0.0,
+        regularisation=float(qp.regularisation), relax_weight=float(qp.relax_weight),
+        pinv_damping=float(pinv.damping), qp_preconditioner=bool(qp.preconditioner),
+    )
+
+
+def _load_share_halfplanes(sole_xy: list[np.ndarray], yaw_radius: float,
+                           load_share: float) -> tuple[np.ndarray, np.ndarray]:
+    """(2, 2) normals and (2,) offsets of the band across the line between the sole centres (m) that
+    keeps each foot loaded by at least ``load_share`` of the weight; (0, 2), (0,) when off."""
+    if not load_share > 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    across = (sole_xy[0] - sole_xy[1]) / max(2.0 * yaw_radius, 1e-9)
+    mid = 0.5 * (sole_xy[0] + sole_xy[1])
+    reach = (1.0 - 2.0 * load_share) * yaw_radius
+    return np.stack([across, -across]), np.array([across @ mid + reach, -across @ mid + reach])
+
+
+def _friction_cone(robot: Robot, start: Configuration, centre: np.ndarray, yaw_radius: float,
+                   opts: BalanceOptions) -> np.ndarray | None:
+    """Rows (M, 6) of the friction cone of the ground wrench, or None without friction."""
+    if not opts.friction > 0:
+        return None
+    if opts.friction_model == "feet":
+        placements, corners = [], []
+        for side, fid in robot.sole_frame_ids.items():
+            m = start.frame_placement(fid)
+            placements.append((m.rotation.copy(), m.translation.copy()))
+            corners.append(robot.profile.soles[side].corners())
+        return feet_wrench_cone(placements, corners, opts.friction)
+    return friction_rows(centre, opts.friction, yaw_radius)
+
+
+def _twist_cone(robot: Robot, centre: np.ndarray, yaw_radius: float, opts: BalanceOptions) -> np.ndarray | None:
+    """Rows (6, 6) of the friction cone with the small twist lever (tried first), or None."""
+    twist = robot.profile.balance.get("twist_radius") if opts.twist_radius == "profile" else opts.twist_radius
+    if isinstance(twist, str) or (twist is not None and not twist > 0):
+        raise OptionError(f"twist radius must be a positive number of metres, None or 'profile', got {twist!r}")
+    if opts.friction > 0 and twist is not None and twist < yaw_radius:
+        return friction_rows(centre, opts.friction, float(twist))
+    return None
+
+
+def _imitation_weights(robot: Robot, nv: int, base_weight: float) -> np.ndarray:
+    """(nv,) weights of the imitation objective: joints 1, base rotation ``base_weight``, base
+    translation 1e-3 (the primary task fixes it)."""
+    weights = np.zeros(nv)
+    weights[robot.idx_v] = 1.0
+    weights[3:6] = base_weight
+    weights[0:3] = 1e-3
+    return weights

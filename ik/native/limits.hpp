@@ -1,0 +1,43 @@
+// The limits of the balance QP (ik/limits.py): box bounds on v, and inequalities G v <= h.
+#pragma once
+
+#include <vector>
+
+#include "balance_parameters.hpp"
+#include "common.hpp"
+
+namespace balance {
+
+// G v <= h: G (m, nv), h (m,)
+struct Constraint {
+  MatrixXd G;
+  VectorXd h;
+};
+
+// lower <= v <= upper, (nv,) each; +-inf where a coordinate is free
+struct Bounds {
+  VectorXd lower, upper;
+};
+
+// all the rows of `constraints`, in order (none: 0 rows)
+Constraint stack(const std::vector<Constraint>& constraints, int nv);
+
+// ik.limits.JointVelocityLimit.compute_bounds: the joints' velocity limits and the position limits
+// reached within one frame (kept 1e-3 rad inside), at configuration q (nq,)
+Bounds joint_velocity_bounds(const BalanceParameters& p, const VectorXd& q, int nv);
+
+// ik.limits.wrench_constraint: R w <= 0 (rows R (K, 6)) for the wrench w = W v + w0 linearised about
+// a velocity that was off by `offset` (nv,)
+Constraint wrench_constraint(const MatrixXd& rows, const MatrixXd& w_lin, const VectorXd& w0, const VectorXd& offset);
+
+// ik.limits.ZmpLimit.rows: (K + L, 6) the ZMP `margin` (m) inside the polygon, then the load-sharing band
+MatrixXd zmp_rows(const BalanceParameters& p, double margin);
+
+// ik.limits.ZmpLimit.margin_of: the ZMP margin (m) of a wrench, a load-sharing shortfall counting
+// against zmp_margin
+double zmp_margin_of(const BalanceParameters& p, const Wrench& wrench);
+
+// ik.limits.FrictionLimit.excess: max(R w) / f_z (0 without rows)
+double friction_excess(const MatrixXd& rows, const Wrench& wrench);
+
+}  // namespace balance
