@@ -117,7 +117,8 @@ def main(argv: list[str]) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     write = sub.add_parser("write")
     write.add_argument("out")
-    write.add_argument("data", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    write.add_argument("data", nargs="?",
+                       default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
     write.add_argument("--jobs", type=int, default=2)
     compare = sub.add_parser("compare")
     compare.add_argument("before")

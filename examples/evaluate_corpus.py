@@ -35,7 +35,8 @@ def run_one(job: tuple[str, str, str]) -> dict:
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    parser.add_argument("data", nargs="?",
+                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
     parser.add_argument("--robots", default="talos,g1")
     parser.add_argument("--modes", default="qp,pinv,kinematic")
     parser.add_argument("--jobs", type=int, default=2)
@@ -54,7 +55,8 @@ def main(argv: list[str]) -> int:
         f = r["fidelity"]
         print(f"| {r['clip']} | {r['robot']} | {r['mode']} | {r['frames']} | {r['compute_time_s']:.2f} | "
               f"{r['sole_drift_mm']:.3f}/{r['sole_drift_deg']:.3f} | {r['zmp_margin_min_mm']:.1f} | "
-              f"{r['zmp_centre_distance_mean_mm']:.1f} | {r['position_limit_violations']}/{r['velocity_limit_violations']} | "
+              f"{r['zmp_centre_distance_mean_mm']:.1f} | "
+              f"{r['position_limit_violations']}/{r['velocity_limit_violations']} | "
               f"{f['arm']['mean']:.1f} | {f['overall']['mean']:.1f} |")
     return 0
 

@@ -94,7 +94,8 @@ def build_clip():
 
 
 def main(argv: list[str]) -> int:
-    out = Path(argv[1]) if len(argv) > 1 else Path(__file__).resolve().parent.parent / "data" / "samples" / "reach.bvh"
+    out = (Path(argv[1]) if len(argv) > 1
+           else Path(__file__).resolve().parent.parent / "data" / "samples" / "reach.bvh")
     write_bvh(out, build_clip(), precision=7)
     print(f"wrote {out}")
     return 0

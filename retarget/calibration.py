@@ -183,14 +183,18 @@ def resolve_reference(motion: HumanMotion, reference: int | str = "first") -> in
     if reference == "tpose":
         k = find_tpose_frame(motion)
         if k is None:
-            raise InputError(motion.source, None, "calibration 'tpose' asked for, but the clip has no T-pose frame")
+            raise InputError(motion.source, None,
+                             "calibration 'tpose' asked for, but the clip has no T-pose frame")
         return k
     try:
         k = int(reference)
     except (TypeError, ValueError):
-        raise InputError(motion.source, None, f"calibration reference must be 'first', 'tpose' or a frame index, got {reference!r}") from None
+        raise InputError(motion.source, None,
+                         f"calibration reference must be 'first', 'tpose' or a frame index, "
+                         f"got {reference!r}") from None
     if not 0 <= k < motion.n_frames:
-        raise InputError(motion.source, None, f"calibration frame {k} outside the clip (0..{motion.n_frames - 1})")
+        raise InputError(motion.source, None,
+                         f"calibration frame {k} outside the clip (0..{motion.n_frames - 1})")
     return k
 
 

@@ -102,7 +102,8 @@ def errors(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[s
         if name.endswith("azimuth"):
             err = np.abs((dh[name] - dr[name] + 180.0) % 360.0 - 180.0)
             side = name.split("_")[0]
-            ok = (dh[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION) & (dr[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION)
+            ok = ((dh[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION)
+                  & (dr[f"{side}_arm_elevation"] > AZIMUTH_MIN_ELEVATION))
             err = err[ok]
         out[name] = err
     return out
@@ -181,9 +182,10 @@ def joint_placements(model, configurations: np.ndarray, joint_ids) -> tuple[dict
         if kind == "JointModelFreeFlyer":
             i = joint.idx_q
             x, y, z, w = (qs[:, i + 3 + c] for c in range(4))
-            local = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-                              np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-                              np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+            local = np.stack([
+                np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
             p = p + np.einsum("nij,nj->ni", r, qs[:, i:i + 3])
             r = r @ local
         elif kind in _AXIS:

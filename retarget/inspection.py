@@ -60,7 +60,8 @@ def format_description(d: dict[str, Any]) -> str:
         f"unit        {d['unit']}{' (guessed)' if d['unit_guessed'] else ''}",
         f"up axis     {d['up_axis']}{' (guessed)' if d['up_guessed'] else ''}",
         f"height      {d['height_m']:.2f} m" if d.get("height_m") else "height      n/a",
-        f"feet        {'planted' if feet['planted'] else 'STEPPING (feet move)'}; max displacement {disp or 'n/a'}; max rise {rise or 'n/a'}",
+        f"feet        {'planted' if feet['planted'] else 'STEPPING (feet move)'}; "
+        f"max displacement {disp or 'n/a'}; max rise {rise or 'n/a'}",
         f"t-pose      frame {d['tpose_frame']}" if d["tpose_frame"] is not None else "t-pose      none",
         f"missing     {d['frames_with_missing_data']} frames with missing data"
         + (f" (first: {d['first_missing_frames']})" if d["frames_with_missing_data"] else ""),

@@ -115,7 +115,8 @@ class Limiter:
         m = targets.shape[0]
         out = np.empty_like(targets)
         vel = np.empty_like(targets)
-        lo, hi, vmax, zone, dt = self.limits.lower, self.limits.upper, self.limits.velocity, self.zone, self.dt
+        lo, hi, vmax, zone, dt = (self.limits.lower, self.limits.upper, self.limits.velocity, self.zone,
+                                  self.dt)
         margin = 1e-9 * (1.0 + vmax)
         k, window, stepped, patience = 0, 32, 0, 8
         while k < m:

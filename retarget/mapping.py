@@ -113,7 +113,8 @@ def chain_models(robot: Robot) -> list[ChainModel]:
         for i in range(len(axes) - 1):
             if abs(axes[i] @ axes[i + 1]) > 0.99:
                 raise ProfileError(
-                    f"chain {spec.name}: joints {spec.joints[i]} and {spec.joints[i + 1]} have parallel axes; "
+                    f"chain {spec.name}: joints {spec.joints[i]} and {spec.joints[i + 1]} "
+                    "have parallel axes; "
                     "the chain cannot be decomposed into independent angles")
         idx = np.array(idx)
         chains.append(ChainModel(spec, idx, axes, robot.joint_positions(robot.q_neutral)[idx],
@@ -256,9 +257,9 @@ def _continuous(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | 
     pick were its predecessor on that continuation (computed once per continuation and turn count
     met). While the result is on a continuation, those picks are the result, up to and including
     the frame whose pick leaves it (a branch switch), found by a binary search; off every
-    continuation, a window is swept from a guess and confirmed up to its first mismatch. Python work is per branch switch, not per frame. The
-    result equals the frame-by-frame loop (:func:`_continuous_loop`) to rounding (1e-15 rad;
-    tests/test_mapping.py).
+    continuation, a window is swept from a guess and confirmed up to its first mismatch. Python
+    work is per branch switch, not per frame. The result equals the frame-by-frame loop
+    (:func:`_continuous_loop`) to rounding (1e-15 rad; tests/test_mapping.py).
     """
     n_branch, n, k = branches.shape
     lo = chain.lower - chain.neutral
@@ -269,13 +270,15 @@ def _continuous(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | 
         return out + chain.neutral
     have_prev = previous is not None
     prev = np.asarray(previous, dtype=float) - chain.neutral if have_prev else np.zeros(k)
-    out[0] = _pick(branches[:, :1], (prev if have_prev else mid)[None], prev[None], lo, hi, anchored=have_prev)[0]
+    out[0] = _pick(branches[:, :1], (prev if have_prev else mid)[None], prev[None], lo, hi,
+                   anchored=have_prev)[0]
     two_pi = 2.0 * np.pi
     # each tracked branch followed continuously from the first frame (integer turn counts)
     tracked = _track_branches(branches)
     turns = np.round((out[0] - tracked[:, 0]) / two_pi)
     steps = np.round((tracked[:, :-1] - tracked[:, 1:]) / two_pi)
-    follow = tracked + two_pi * np.concatenate([turns[:, None], turns[:, None] + np.cumsum(steps, axis=1)], axis=1)
+    follow = tracked + two_pi * np.concatenate([turns[:, None], turns[:, None] + np.cumsum(steps, axis=1)],
+                                               axis=1)
     # continuation (branch, extra turns) -> (first frame, what every later frame would pick were
     # its predecessor on that continuation, the frames whose pick leaves it)
     known: dict[tuple, tuple[int, np.ndarray, np.ndarray]] = {}
@@ -371,7 +374,8 @@ def _pick(branches: np.ndarray, anchor: np.ndarray, prev: np.ndarray, lo: np.nda
     return picked
 
 
-def _continuous_loop(branches: np.ndarray, chain: ChainModel, previous: np.ndarray | None = None) -> np.ndarray:
+def _continuous_loop(branches: np.ndarray, chain: ChainModel,
+                     previous: np.ndarray | None = None) -> np.ndarray:
     """The frame-by-frame reference of :func:`_continuous` (tests check the batched one against it)."""
     n_branch, n, k = branches.shape
     lo = chain.lower - chain.neutral
@@ -523,18 +527,25 @@ class FrameDecomposer:
             a00, a01, a02, a10, a11, a12, a20, a21, a22 = ax0.matrix(delta[0])
             m1 = b00, b01, b02, b10, b11, b12, b20, b21, b22 = ax1.matrix(delta[1])
             # current = m0 m1; err = current^T r
-            c00, c01, c02 = a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22
-            c10, c11, c12 = a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22
-            c20, c21, c22 = a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22
+            c00, c01, c02 = (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+                             a00 * b02 + a01 * b12 + a02 * b22)
+            c10, c11, c12 = (a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+                             a10 * b02 + a11 * b12 + a12 * b22)
+            c20, c21, c22 = (a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+                             a20 * b02 + a21 * b12 + a22 * b22)
             r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
-            err = (c00 * r00 + c10 * r10 + c20 * r20, c00 * r01 + c10 * r11 + c20 * r21, c00 * r02 + c10 * r12 + c20 * r22,
-                   c01 * r00 + c11 * r10 + c21 * r20, c01 * r01 + c11 * r11 + c21 * r21, c01 * r02 + c11 * r12 + c21 * r22,
-                   c02 * r00 + c12 * r10 + c22 * r20, c02 * r01 + c12 * r11 + c22 * r21, c02 * r02 + c12 * r12 + c22 * r22)
+            err = (c00 * r00 + c10 * r10 + c20 * r20, c00 * r01 + c10 * r11 + c20 * r21,
+                   c00 * r02 + c10 * r12 + c20 * r22,
+                   c01 * r00 + c11 * r10 + c21 * r20, c01 * r01 + c11 * r11 + c21 * r21,
+                   c01 * r02 + c11 * r12 + c21 * r22,
+                   c02 * r00 + c12 * r10 + c22 * r20, c02 * r01 + c12 * r11 + c22 * r21,
+                   c02 * r02 + c12 * r12 + c22 * r22)
             q = _quat(err)
             sin_half = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
             scale = 2.0 * math.atan2(sin_half, q[3]) / sin_half if sin_half > 1e-12 else 2.0
             res = (q[0] * scale, q[1] * scale, q[2] * scale)
-            j0 = (m1[0] * a0[0] + m1[3] * a0[1] + m1[6] * a0[2], m1[1] * a0[0] + m1[4] * a0[1] + m1[7] * a0[2],
+            j0 = (m1[0] * a0[0] + m1[3] * a0[1] + m1[6] * a0[2],
+                  m1[1] * a0[0] + m1[4] * a0[1] + m1[7] * a0[2],
                   m1[2] * a0[0] + m1[5] * a0[1] + m1[8] * a0[2])
             g00, g01 = _dot(j0, j0) + 1e-12, _dot(j0, a1)
             r0, r1 = _dot(j0, res), _dot(a1, res)

@@ -126,9 +126,11 @@ class HumanMotion:
         n = self.positions.shape[0] if self.positions.ndim == 3 else -1
         s = len(self.segments)
         if self.positions.shape != (n, s, 3) or n < 1:
-            raise InputError(self.source, None, f"positions must be (N>=1, {s}, 3), got {self.positions.shape}")
+            raise InputError(self.source, None,
+                             f"positions must be (N>=1, {s}, 3), got {self.positions.shape}")
         if self.orientations.shape != (n, s, 4):
-            raise InputError(self.source, None, f"orientations must be ({n}, {s}, 4), got {self.orientations.shape}")
+            raise InputError(self.source, None,
+                             f"orientations must be ({n}, {s}, 4), got {self.orientations.shape}")
         if self.valid.shape != (n, s):
             raise InputError(self.source, None, f"valid must be ({n}, {s}), got {self.valid.shape}")
         if not np.isfinite(self.fps) or self.fps <= 0:
@@ -140,7 +142,8 @@ class HumanMotion:
             bad = ~np.isfinite(arr).all(axis=-1)
             if bad.any():
                 k, j = np.argwhere(bad)[0]
-                raise InputError(self.source, f"frame {k}", f"non-finite {what} of segment {self.segments[j]}")
+                raise InputError(self.source, f"frame {k}",
+                                 f"non-finite {what} of segment {self.segments[j]}")
 
     # --- shape helpers -------------------------------------------------------------------------
     @property

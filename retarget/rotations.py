@@ -102,7 +102,8 @@ def swing(a: np.ndarray, b: np.ndarray, fallback_axis: np.ndarray | None = None)
         bad = np.linalg.norm(perp, axis=-1) < 1e-6
         if np.any(bad):
             alt = cross(a, np.array([0.0, 0.0, 1.0]))
-            alt = np.where(np.linalg.norm(alt, axis=-1, keepdims=True) < 1e-6, cross(a, np.array([0.0, 1.0, 0.0])), alt)
+            alt = np.where(np.linalg.norm(alt, axis=-1, keepdims=True) < 1e-6,
+                           cross(a, np.array([0.0, 1.0, 0.0])), alt)
             perp = np.where(bad[..., None], alt, perp)
         axis = np.where(degenerate[..., None], perp, axis)
     axis = unit(axis)

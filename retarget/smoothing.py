@@ -79,7 +79,8 @@ def _checked_noise(dt: float, model: str, measurement_std: float, process_std: f
 
 
 def smooth_offline(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
-                   measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None) -> SmoothedJoints:
+                   measurement_std: float = DEFAULT_MEASUREMENT_STD,
+                   process_std: float | None = None) -> SmoothedJoints:
     """Forward Kalman filter and RTS smoother over a whole clip.
 
     The stacked filter's matrices are block diagonal (joints do not interact), so this runs the
@@ -124,8 +125,8 @@ def smooth_offline_chunks(angles: np.ndarray, fps: float, valid: np.ndarray | No
     n, j = angles.shape
     valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
     first = first_valid(angles, valid) if n else np.zeros(j)
-    yield from smooth_offline_windows(n, first, fps, lambda a, b: (angles[a:b], valid[a:b]), model, measurement_std,
-                                      process_std, chunk)
+    yield from smooth_offline_windows(n, first, fps, lambda a, b: (angles[a:b], valid[a:b]), model,
+                                      measurement_std, process_std, chunk)
 
 
 def smooth_offline_windows(n: int, first: np.ndarray, fps: float, window, model: str = "cv",
@@ -343,7 +344,8 @@ class CausalJointFilter:
         first = np.asarray(first, dtype=float)
         # the stacked filter (filterpy's KalmanFilter) per joint block: (J, m) states,
         # (J, m, m) covariances; equal to it to rounding (tests/test_smoothing.py)
-        self._f, self._q, self._x, self._p = _block_start(first, 1.0 / fps, model, measurement_std, process_std)
+        self._f, self._q, self._x, self._p = _block_start(first, 1.0 / fps, model, measurement_std,
+                                                          process_std)
         self._ft = self._f.T.copy()
         self._r = measurement_std**2
         self._n = first.shape[0]
@@ -384,7 +386,8 @@ class CausalJointFilter:
 
 
 def smooth_causal(angles: np.ndarray, fps: float, valid: np.ndarray | None = None, model: str = "cv",
-                  measurement_std: float = DEFAULT_MEASUREMENT_STD, process_std: float | None = None) -> SmoothedJoints:
+                  measurement_std: float = DEFAULT_MEASUREMENT_STD,
+                  process_std: float | None = None) -> SmoothedJoints:
     """Run :class:`CausalJointFilter` over a clip (what a live stream would have seen)."""
     angles = np.asarray(angles, dtype=float)
     valid = np.ones_like(angles, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
@@ -393,4 +396,5 @@ def smooth_causal(angles: np.ndarray, fps: float, valid: np.ndarray | None = Non
     vel = np.empty_like(angles)
     for k in range(angles.shape[0]):
         pos[k], vel[k] = filt.step(angles[k], valid[k])
-    return SmoothedJoints(pos, vel, np.gradient(vel, 1.0 / fps, axis=0) if len(vel) > 1 else np.zeros_like(vel))
+    return SmoothedJoints(pos, vel,
+                          np.gradient(vel, 1.0 / fps, axis=0) if len(vel) > 1 else np.zeros_like(vel))

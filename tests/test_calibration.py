@@ -14,8 +14,9 @@ from tests.conftest import DATA, require
 # a person standing in the neutral posture, z up, facing +x (proximal joint positions, m)
 STANDING = {
     "pelvis": (0.0, 0.0, 0.95), "chest": (0.0, 0.0, 1.20), "neck": (0.0, 0.0, 1.45), "head": (0.0, 0.0, 1.55),
-    "left_clavicle": (0.0, 0.03, 1.40), "left_upper_arm": (0.0, 0.18, 1.40), "left_forearm": (0.0, 0.18, 1.11),
-    "left_hand": (0.0, 0.18, 0.86), "right_clavicle": (0.0, -0.03, 1.40), "right_upper_arm": (0.0, -0.18, 1.40),
+    "left_clavicle": (0.0, 0.03, 1.40), "left_upper_arm": (0.0, 0.18, 1.40),
+    "left_forearm": (0.0, 0.18, 1.11), "left_hand": (0.0, 0.18, 0.86),
+    "right_clavicle": (0.0, -0.03, 1.40), "right_upper_arm": (0.0, -0.18, 1.40),
     "right_forearm": (0.0, -0.18, 1.11), "right_hand": (0.0, -0.18, 0.86),
     "left_thigh": (0.0, 0.09, 0.90), "left_shank": (0.0, 0.09, 0.48), "left_foot": (0.0, 0.09, 0.07),
     "left_toes": (0.13, 0.09, 0.02), "right_thigh": (0.0, -0.09, 0.90), "right_shank": (0.0, -0.09, 0.48),

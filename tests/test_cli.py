@@ -15,8 +15,8 @@ SAMPLE = REPO / "data" / "samples" / "reach.bvh"
 
 def run(*args, cwd=None):
     """The installed console entry point, as a user runs it (a fresh process)."""
-    proc = subprocess.run([sys.executable, "-m", "retarget.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
+    proc = subprocess.run([sys.executable, "-m", "retarget.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
     return proc.returncode, proc.stdout, proc.stderr
 
 
@@ -50,7 +50,8 @@ def test_convert_sample_end_to_end(tmp_path):
 
 def test_convert_csv_and_json(tmp_path, capsys):
     out = tmp_path / "reach.csv"
-    assert main(["convert", str(SAMPLE), "--robot", "g1", "-o", str(out), "--json", "-q", "--no-stabilise"]) == 0
+    assert main(["convert", str(SAMPLE), "--robot", "g1", "-o", str(out), "--json", "-q",
+                 "--no-stabilise"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["output"] == str(out) and out.read_text().startswith("# fps")
 
@@ -63,7 +64,8 @@ def _assert_one_line_error(code, stdout, stderr, needle):
 
 
 @pytest.mark.parametrize("content, where", [
-    ("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+    ("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n"
+     " CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
      "bad.bvh"),
     ("not a capture file at all\n", "bad.bvh"),
 ])

@@ -90,7 +90,8 @@ def independent_body_poses(urdf, traj: Trajectory, names, frames):
 
 # -------------------------------------------------------------------------------------------------
 def smooth_trajectory(robot: str = "g1", n: int = 41, fps: float = 200.0, seed: int = 0) -> Trajectory:
-    """Smooth synthetic motion: every joint a sinusoid, the base translating and turning about a tilted axis."""
+    """Smooth synthetic motion: every joint a sinusoid, the base translating and turning about a tilted
+    axis."""
     from ik.robot import load_robot
 
     rob = load_robot(robot)
@@ -117,7 +118,8 @@ def central_difference(x, fps):
 def rotation_rate(rotations, fps):
     """World angular velocities (N-2, B, 3) from central differences of rotations (N, B, 3, 3)."""
     rel = rotations[2:] @ np.swapaxes(rotations[:-2], -1, -2)
-    return Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec().reshape(rel.shape[:-2] + (3,)) * (fps / 2.0)
+    return (Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec().reshape(rel.shape[:-2] + (3,))
+            * (fps / 2.0))
 
 
 # -------------------------------------------------------------------------------------------------
@@ -155,9 +157,11 @@ def test_velocities_match_finite_differences_of_poses():
     assert np.allclose(s.linear_velocities[1:-1], lin, atol=2e-3 * speed)
     assert np.allclose(s.angular_velocities[1:-1], ang, atol=2e-3 * np.abs(ang).max())
     # the root link moves with the base: world-axes linear velocity = d/dt base position
-    assert np.allclose(s.linear_velocities[1:-1, 0], central_difference(traj.base_position, traj.fps), atol=1e-6)
+    assert np.allclose(s.linear_velocities[1:-1, 0], central_difference(traj.base_position, traj.fps),
+                       atol=1e-6)
     # ends: one-sided differences
-    assert np.allclose(s.linear_velocities[0], (s.positions[1] - s.positions[0]) * traj.fps, atol=2e-2 * speed)
+    assert np.allclose(s.linear_velocities[0], (s.positions[1] - s.positions[0]) * traj.fps,
+                       atol=2e-2 * speed)
 
 
 def test_single_frame_has_zero_velocities():

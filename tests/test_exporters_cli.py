@@ -1,4 +1,5 @@
-"""retarget.exporters.cli (``retarget export``): end to end on converted clips, and one-line errors, exit code 2."""
+"""retarget.exporters.cli (``retarget export``): end to end on converted clips, and one-line errors,
+exit code 2."""
 
 import argparse
 import csv
@@ -23,7 +24,8 @@ def talos_npz(tmp_path_factory):
 
 
 def read_back(path, fmt):
-    """(base position, base quaternion x,y,z,w, joint positions) from an exported file, as its consumer reads it."""
+    """(base position, base quaternion x,y,z,w, joint positions) from an exported file, as its consumer
+    reads it."""
     if fmt == "csv":
         rows = np.array(list(csv.reader(io.StringIO(path.read_text())))[1:], dtype=float)
         return rows[:, 1:4], rows[:, 4:8], rows[:, 8:]
@@ -53,7 +55,8 @@ def test_parser_lists_the_formats(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "one of: csv, isaaclab-amp, beyondmimic, gmr" in text
     args = parser.parse_args(["t.npz", "--format", "gmr", "-o", "x.pkl", "--robot", "g1"])
-    assert (args.trajectory, args.format, args.output, args.robot, args.urdf) == ("t.npz", "gmr", "x.pkl", "g1", None)
+    assert ((args.trajectory, args.format, args.output, args.robot, args.urdf)
+            == ("t.npz", "gmr", "x.pkl", "g1", None))
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
@@ -109,7 +112,8 @@ def _bad_inputs(tmp_path, talos_npz):
         ([str(garbage), "-f", "gmr"], "garbage.npz: cannot read trajectory"),
         ([str(truncated), "-f", "isaaclab-amp"], "truncated.npz: cannot read trajectory"),
         ([str(no_keys), "-f", "beyondmimic"], "no_keys.npz: not a trajectory file"),
-        ([str(talos_npz), "-f", "mujoco"], "unknown export format 'mujoco'; choose one of: csv, isaaclab-amp"),
+        ([str(talos_npz), "-f", "mujoco"],
+         "unknown export format 'mujoco'; choose one of: csv, isaaclab-amp"),
         ([str(talos_npz), "-f", "gmr", "--robot", "atlas"], "unknown robot 'atlas'"),
         ([str(talos_npz), "-f", "gmr", "--robot", "g1"], "trajectory of robot 'talos' lacks 29 joints of g1"),
         ([str(talos_npz), "-f", "csv", "-o", str(talos_npz)], "is the input trajectory"),
@@ -126,7 +130,8 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, talos_npz, capsys):
         captured = capsys.readouterr()
         lines = [line for line in captured.err.splitlines() if line.strip()]
         assert code == 2, argv
-        assert len(lines) == 1 and lines[0].startswith("retarget: error: ") and needle in lines[0], (argv, lines)
+        assert len(lines) == 1 and lines[0].startswith("retarget: error: ") and needle in lines[0], (
+            argv, lines)
         assert captured.out == "" and not out.exists(), argv
     assert talos_npz.read_bytes() == before
 

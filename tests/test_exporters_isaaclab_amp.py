@@ -43,7 +43,8 @@ def test_keys_shapes_and_dtypes(sample):
     assert z["dof_names"].tolist() == traj.joint_names
     assert b == 39 and z["body_names"][0] == "pelvis"
     shapes = {"dof_positions": (n, j), "dof_velocities": (n, j), "body_positions": (n, b, 3),
-              "body_rotations": (n, b, 4), "body_linear_velocities": (n, b, 3), "body_angular_velocities": (n, b, 3)}
+              "body_rotations": (n, b, 4), "body_linear_velocities": (n, b, 3),
+              "body_angular_velocities": (n, b, 3)}
     for key, shape in shapes.items():
         assert z[key].shape == shape and z[key].dtype == np.float64, key
 

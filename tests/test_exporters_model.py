@@ -1,4 +1,5 @@
-"""retarget.exporters.model: which robot model, joints matched by name, configurations, rejected trajectories."""
+"""retarget.exporters.model: which robot model, joints matched by name, configurations, rejected
+trajectories."""
 
 import dataclasses
 
@@ -50,11 +51,13 @@ def test_mismatched_joints_are_an_input_error(traj):
     with pytest.raises(InputError, match=r"clip\.npz: trajectory of robot 'g1' lacks 32 joints of talos"):
         joint_order(talos, traj, source="clip.npz")
     em = resolve_model(traj)
-    fewer = dataclasses.replace(traj, joint_names=traj.joint_names[:-1], joint_positions=traj.joint_positions[:, :-1])
+    fewer = dataclasses.replace(traj, joint_names=traj.joint_names[:-1],
+                                joint_positions=traj.joint_positions[:, :-1])
     with pytest.raises(InputError, match="lacks 1 joints of g1 \\(right_wrist_yaw_joint\\)"):
         joint_order(em, fewer)
     twice = dataclasses.replace(traj, joint_names=traj.joint_names + ["left_knee_joint"],
-                                joint_positions=np.hstack([traj.joint_positions, traj.joint_positions[:, :1]]))
+                                joint_positions=np.hstack([traj.joint_positions,
+                                                           traj.joint_positions[:, :1]]))
     with pytest.raises(InputError, match="names a joint twice"):
         joint_order(em, twice)
 

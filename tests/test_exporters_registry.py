@@ -24,8 +24,8 @@ def test_builtin_formats():
 
 
 def test_unknown_format_is_an_option_error_listing_the_choices(traj, tmp_path):
-    with pytest.raises(OptionError, match=r"unknown export format 'mujoco'; choose one of: csv, isaaclab-amp, "
-                                          r"beyondmimic, gmr"):
+    with pytest.raises(OptionError, match=r"unknown export format 'mujoco'; choose one of: csv, "
+                                          r"isaaclab-amp, beyondmimic, gmr"):
         export(traj, tmp_path / "x", "mujoco")
     assert not (tmp_path / "x").exists()
 
@@ -34,7 +34,8 @@ def test_unknown_format_is_an_option_error_listing_the_choices(traj, tmp_path):
 def test_every_format_writes_and_reports(traj, tmp_path, name):
     result = export(traj, tmp_path / f"out{get_format(name).suffix}", name)
     assert result.path.is_file() and result.path.stat().st_size > 0
-    assert (result.format, result.robot, result.frames, result.fps, result.joints) == (name, "g1", 5, 50.0, 29)
+    assert ((result.format, result.robot, result.frames, result.fps, result.joints)
+            == (name, "g1", 5, 50.0, 29))
 
 
 def test_failed_export_leaves_no_file_and_keeps_an_old_one(traj, tmp_path):

@@ -69,7 +69,8 @@ def test_batched_joint_placements_equal_pinocchio():
         qs[:, :3] += rng.normal(0.0, 0.3, (40, 3))
         quat = rng.normal(size=(40, 4))
         qs[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-        qs[:, robot.idx_q] = robot.lower + (robot.upper - robot.lower) * rng.uniform(size=(40, robot.n_joints))
+        qs[:, robot.idx_q] = (robot.lower
+                              + (robot.upper - robot.lower) * rng.uniform(size=(40, robot.n_joints)))
         ids = list(range(1, model.njoints))
         rots, trans = joint_placements(model, qs, ids)
         for k, q in enumerate(qs):

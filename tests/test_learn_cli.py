@@ -46,8 +46,9 @@ def test_learn_reach_command(demo_file, tmp_path, capsys):
     import retarget
 
     out = tmp_path / "reach"
-    code = main(["learn", "reach", str(demo_file), "--effector", "right_hand", "--goal-offset", "0", "0", "0.05",
-                 "--updates", "3", "--rollouts", "6", "--seed", "2", "--rate", "40", "-q", "-o", str(out)])
+    code = main(["learn", "reach", str(demo_file), "--effector", "right_hand", "--goal-offset", "0", "0",
+                 "0.05", "--updates", "3", "--rollouts", "6", "--seed", "2", "--rate", "40", "-q",
+                 "-o", str(out)])
     assert code == 0
     text = capsys.readouterr().out
     assert "position error" in text and "ZMP" in text
@@ -59,8 +60,8 @@ def test_learn_reach_command(demo_file, tmp_path, capsys):
     for png in ("learning.png", "motion.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     goal = traj.metadata["summary"]["goal_position"]
-    code = main(["learn", "reach", str(demo_file), "--goal", *map(str, goal), "--updates", "0", "--rate", "40",
-                 "-q", "-o", str(tmp_path / "zero")])
+    code = main(["learn", "reach", str(demo_file), "--goal", *map(str, goal), "--updates", "0",
+                 "--rate", "40", "-q", "-o", str(tmp_path / "zero")])
     assert code == 0
     assert main(["learn", "reach", str(demo_file), "--goal-offset", "0", "0", "0.05", "--weights", "stab=-1",
                  "-o", str(tmp_path / "bad")]) == 2
@@ -70,7 +71,8 @@ def test_learn_reach_command(demo_file, tmp_path, capsys):
 def test_learn_sweep_command(demo_file, tmp_path, capsys):
     out = tmp_path / "sweep"
     code = main(["learn", "sweep", str(demo_file), "--goal-offset", "0", "0", "0.05", "--w-stab", "0,20",
-                 "--updates", "2", "--rollouts", "4", "--rate", "30", "--tail", "2", "--jobs", "2", "-o", str(out)])
+                 "--updates", "2", "--rollouts", "4", "--rate", "30", "--tail", "2", "--jobs", "2",
+                 "-o", str(out)])
     assert code == 0
     rows = json.loads((out / "sweep.json").read_text())["runs"]
     assert [r["weights"]["stab"] for r in rows] == [0.0, 20.0]

@@ -57,7 +57,8 @@ def test_stability_barrier_by_hand():
 
 def test_position_error_by_hand():
     assert position_error(np.array([3.0, 4.0, 0.0]), np.zeros(3)) == pytest.approx(5.0)
-    np.testing.assert_allclose(position_error(np.array([[1.0, 1.0, 1.0], [1.0, 2.0, 3.0]]), np.array([1.0, 2.0, 3.0])),
+    np.testing.assert_allclose(position_error(np.array([[1.0, 1.0, 1.0], [1.0, 2.0, 3.0]]),
+                                              np.array([1.0, 2.0, 3.0])),
                                [np.sqrt(5.0), 0.0])
 
 
@@ -80,7 +81,8 @@ def test_acceleration_and_limit_costs_by_hand():
     # position excess: joint 0 0.2, joint 1 0.3; velocity excess: joint 0 (3 - 2) / 2 = 0.5
     assert limit_cost(positions, velocities, lower, upper, vmax) == pytest.approx(0.2 + 0.3 + 0.5)
     assert limit_cost(np.zeros((3, 2)), np.zeros((3, 2)), lower, upper, vmax) == 0.0
-    np.testing.assert_allclose(limit_cost(positions, velocities, lower, upper, vmax, per_joint=True), [0.7, 0.3])
+    np.testing.assert_allclose(limit_cost(positions, velocities, lower, upper, vmax, per_joint=True),
+                               [0.7, 0.3])
 
 
 def test_dtw_by_hand_and_against_the_double_loop():

@@ -57,7 +57,8 @@ def test_integration_matches_an_ode_solver(name):
         f = form.gate_of(s) * dmp.forcing_scale(dmp.goal) * (dmp.weights @ (psi / psi.sum()))
         attractor = dmp.goal + (dmp.y0 - dmp.goal) * form.goal_decay(s)
         pos, z = x[:3], x[3:]
-        return np.concatenate([z / dmp.tau, (form.stiffness * (attractor - pos) - form.damping * z + f) / dmp.tau])
+        return np.concatenate([z / dmp.tau,
+                               (form.stiffness * (attractor - pos) - form.damping * z + f) / dmp.tau])
 
     times = dmp.times(100.0)
     roll = dmp.integrate(times)
@@ -119,7 +120,8 @@ def test_the_variant_keeps_its_forcing_term_on_at_the_end():
     assert KULVICIUS_2012.gate_of(np.array([1.0]))[0] == pytest.approx(1 / (1 + np.exp(15 * 0.15)))
     assert KULVICIUS_2012.gate_of(np.array([1.0]))[0] > 0.09
     assert IJSPEERT_2013.gate_of(np.array([1.0]))[0] < 1e-3
-    assert (KULVICIUS_2012.stiffness, KULVICIUS_2012.damping, KULVICIUS_2012.goal_alpha) == (100.0, 20.0, 15.0)
+    assert ((KULVICIUS_2012.stiffness, KULVICIUS_2012.damping, KULVICIUS_2012.goal_alpha)
+            == (100.0, 20.0, 15.0))
     np.testing.assert_allclose(KULVICIUS_2012.phase_of(np.array([0.0, 0.5, 1.0])), [0.0, 0.5, 1.0])
 
 

@@ -74,7 +74,8 @@ def test_seeded_runs_are_reproducible():
 
 def test_bounds_zero_variance_and_scalar_costs():
     rng = np.random.default_rng(0)
-    draws = sample(np.zeros(3), np.eye(3), 500, rng, lower=np.array([-0.1, -np.inf, 0.0]), upper=np.array([0.1, np.inf, 0.0]))
+    draws = sample(np.zeros(3), np.eye(3), 500, rng, lower=np.array([-0.1, -np.inf, 0.0]),
+                   upper=np.array([0.1, np.inf, 0.0]))
     assert draws[:, 0].min() >= -0.1 and draws[:, 0].max() <= 0.1 and np.all(draws[:, 2] == 0)
     seen = []
 
@@ -82,7 +83,8 @@ def test_bounds_zero_variance_and_scalar_costs():
         seen.append(theta.copy())
         return float(np.sum((theta - 1.0) ** 2))
 
-    opts = PibbOptions(n_updates=30, n_samples=10, lower=np.array([-5.0, -5.0, 0.0]), upper=np.array([0.8, 5.0, 5.0]))
+    opts = PibbOptions(n_updates=30, n_samples=10, lower=np.array([-5.0, -5.0, 0.0]),
+                       upper=np.array([0.8, 5.0, 5.0]))
     history = optimise(batched(scalar), np.zeros(3), np.array([0.25, 0.25, 0.0]), opts, rng=1)
     assert history.final[0] <= 0.8 + 1e-12          # bounded: the optimum 1.0 is outside
     assert history.final[2] == 0.0                  # zero variance: never explored

@@ -44,8 +44,10 @@ def test_joint_sets_and_effectors(robot):
     assert len(upper) == 18 and "torso_1_joint" in upper and "head_2_joint" in upper
     assert not any(n.startswith("leg") for n in upper)
     assert select_joints(robot, "arms+torso") == [n for n in upper if not n.startswith("head")]
-    assert select_joints(robot, "arm_right_1_joint,arm_right_4_joint") == ["arm_right_1_joint", "arm_right_4_joint"]
-    assert effector_frame(robot, "right_hand") == EFFECTORS["talos"]["right_hand"] == "gripper_right_base_link"
+    assert (select_joints(robot, "arm_right_1_joint,arm_right_4_joint")
+            == ["arm_right_1_joint", "arm_right_4_joint"])
+    assert (effector_frame(robot, "right_hand") == EFFECTORS["talos"]["right_hand"]
+            == "gripper_right_base_link")
     assert effector_frame(robot, "arm_right_7_link") == "arm_right_7_link"
     for bad in ("wings", "arm_right_9_joint,x"):
         with pytest.raises(OptionError):
@@ -97,7 +99,8 @@ def test_one_rollout_is_fast(robot, demo):
         task.evaluate(thetas)
         best = min(best, (time.perf_counter() - start) / 30)
     per_3s = best * 301 / len(task.times)                     # scaled to 3 s at 100 Hz
-    assert per_3s < 0.010, f"{1e3 * per_3s:.2f} ms per rollout"   # 2.4-5 ms measured; margin for a loaded machine
+    # 2.4-5 ms measured; margin for a loaded machine
+    assert per_3s < 0.010, f"{1e3 * per_3s:.2f} ms per rollout"
 
 
 def test_learning_reduces_the_cost_and_writes_a_trajectory(robot, demo, tmp_path):

@@ -62,7 +62,8 @@ def test_twist_about_axis():
 def test_two_joint_chain_best_fit():
     chain = next(c for c in chain_models(load_robot("talos")) if c.name == "left_ankle")
     # a rotation with a small component about the missing axis still fits the two joints closely
-    target = chain.rotation(np.array([[0.3, -0.2]])) @ axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.array([0.05]))
+    target = (chain.rotation(np.array([[0.3, -0.2]]))
+              @ axis_angle_matrix(np.array([0.0, 0.0, 1.0]), np.array([0.05])))
     got = decompose(target, chain)[0]
     assert got == pytest.approx([0.3, -0.2], abs=0.02)
 
@@ -94,7 +95,9 @@ def _branch_cases():
         yield chain, np.array(chain.lower), chain.rotation(jumps)
 
 
-@pytest.mark.parametrize("case", list(_branch_cases()), ids=lambda c: f"{c[0].name}-{len(c[0].axes)}-{'prev' if c[1] is not None else 'walk'}")
+@pytest.mark.parametrize("case", list(_branch_cases()),
+                         ids=lambda c: f"{c[0].name}-{len(c[0].axes)}-"
+                                       f"{'prev' if c[1] is not None else 'walk'}")
 def test_batched_branch_pick_equals_frame_loop(case):
     from retarget.mapping import _continuous, _continuous_loop, davenport_angles
 
@@ -102,7 +105,8 @@ def test_batched_branch_pick_equals_frame_loop(case):
     if len(chain.axes) == 3:
         branches = davenport_angles(rots, *chain.axes)
     else:
-        branches = np.stack([np.unwrap(np.random.default_rng(rots.shape[0]).uniform(-9, 9, (rots.shape[0], len(chain.axes))),
+        branches = np.stack([np.unwrap(np.random.default_rng(rots.shape[0]).uniform(
+                                           -9, 9, (rots.shape[0], len(chain.axes))),
                                        axis=0)])
     if previous is not None:
         previous = previous[:len(chain.axes)]
@@ -112,7 +116,8 @@ def test_batched_branch_pick_equals_frame_loop(case):
     # coinciding branches (gimbal-like ties) and a single frame
     both = np.stack([branches[0], branches[0]])
     assert np.abs(_continuous(both, chain) - _continuous_loop(both, chain)).max() < 1e-12
-    assert np.abs(_continuous(branches[:, :1], chain, previous) - _continuous_loop(branches[:, :1], chain, previous)).max() < 1e-12
+    assert np.abs(_continuous(branches[:, :1], chain, previous)
+                  - _continuous_loop(branches[:, :1], chain, previous)).max() < 1e-12
 
 
 @pytest.mark.parametrize("chain", list(_chains()))

@@ -2,6 +2,7 @@
 names and carries its data; installed in a fresh virtual environment it runs from any folder."""
 
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -31,9 +32,14 @@ def test_quick_start_has_exactly_two_commands_and_ci_runs_the_second():
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    """The wheel, built from a clean copy of the checkout (no stale build/ folder can leak in)."""
+    source = tmp_path_factory.mktemp("source") / "humanoid-retarget"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", "*.so", ".pytest_cache",
+        ".hypothesis"))
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                    str(out), str(REPO)], check=True, capture_output=True, timeout=900)
+                    str(out), str(source)], check=True, capture_output=True, timeout=900)
     return next(out.glob("humanoid_retarget-*.whl"))
 
 
@@ -56,9 +62,10 @@ def fresh_venv(wheel, tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp("venv") / "fresh"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     python = venv / "bin" / "python"
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps", "--no-index",
-                    str(wheel)], check=True, capture_output=True, timeout=300)
-    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+                    "--no-index", str(wheel)], check=True, capture_output=True, timeout=300)
+    site = Path(subprocess.run([str(python), "-c",
+                                "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                                capture_output=True, text=True, check=True).stdout.strip())
     deps = sysconfig.get_paths()["purelib"]
     (site / "test_dependencies.pth").write_text(f"{deps}\nimport cmeel_pth\n")
@@ -77,17 +84,18 @@ def test_runs_from_a_folder_that_shadows_common_names(fresh_venv, tmp_path):
     (work / "data" / "robots").mkdir(parents=True)
     (work / "viz.py").write_text("raise ImportError('the user viz.py was imported')\n")
     (work / "learn.py").write_text("raise ImportError('the user learn.py was imported')\n")
-    code = ("import retarget, stabiliser, ik, retarget.viz, retarget.learn; from ik.models import bundled_profile; "
+    code = ("import retarget, stabiliser, ik, retarget.viz, retarget.learn; "
+            "from ik.models import bundled_profile; "
             "print(retarget.__file__); print(bundled_profile('talos'))")
-    out = subprocess.run([str(fresh_venv / "bin" / "python"), "-c", code], cwd=work, capture_output=True, text=True,
-                         timeout=120)
+    out = subprocess.run([str(fresh_venv / "bin" / "python"), "-c", code], cwd=work, capture_output=True,
+                         text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.split()
     assert all(line.startswith(str(fresh_venv)) for line in lines), lines
     sample = subprocess.run([str(fresh_venv / "bin" / "python"), "-c",
                              "from retarget.samples import sample_path; print(sample_path())"],
                             cwd=work, capture_output=True, text=True, check=True).stdout.strip()
-    run = subprocess.run([str(fresh_venv / "bin" / "retarget"), "convert", sample, "--robot", "g1", "-o", "out.npz",
-                          "-q"], cwd=work, capture_output=True, text=True, timeout=600)
+    run = subprocess.run([str(fresh_venv / "bin" / "retarget"), "convert", sample, "--robot", "g1",
+                          "-o", "out.npz", "-q"], cwd=work, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     assert (work / "out.npz").is_file() and "ZMP" in run.stdout

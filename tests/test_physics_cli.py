@@ -1,4 +1,5 @@
-"""retarget.physics.cli: ``retarget simulate`` arguments, output and exit codes (0 up, 1 fell, 2 usage error)."""
+"""retarget.physics.cli: ``retarget simulate`` arguments, output and exit codes (0 up, 1 fell,
+2 usage error)."""
 
 import argparse
 import json

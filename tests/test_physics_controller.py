@@ -1,4 +1,5 @@
-"""retarget.physics.controller: the servo law realised by MuJoCo's affine actuator, and reference interpolation."""
+"""retarget.physics.controller: the servo law realised by MuJoCo's affine actuator, and reference
+interpolation."""
 
 import mujoco
 import numpy as np
@@ -16,7 +17,8 @@ PENDULUM = """
     </body>
   </worldbody>
   <actuator>
-    <general name="servo" joint="hinge" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-5 5"/>
+    <general name="servo" joint="hinge" gaintype="fixed" biastype="affine" forcelimited="true"
+             forcerange="-5 5"/>
   </actuator>
 </mujoco>
 """
@@ -37,7 +39,8 @@ def test_actuator_force_is_the_servo_law_clipped_to_the_limit():
     for q_ref, v_ref, ff in ((0.15, 0.2, 0.5), (0.3, 0.0, 1.0), (-0.5, 0.0, 0.0)):
         data.ctrl[0] = command(np.array([q_ref]), np.array([v_ref]), np.array([ff]), kp, kd)[0]
         mujoco.mj_forward(model, data)
-        law = servo_torque(data.qpos, data.qvel, np.array([q_ref]), np.array([v_ref]), np.array([ff]), kp, kd)[0]
+        law = servo_torque(data.qpos, data.qvel, np.array([q_ref]), np.array([v_ref]), np.array([ff]),
+                           kp, kd)[0]
         assert data.actuator_force[0] == pytest.approx(np.clip(law, -5, 5), abs=1e-9)
 
 

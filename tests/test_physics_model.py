@@ -1,4 +1,5 @@
-"""retarget.physics.model: the MuJoCo model built from the project's URDF and profile, or from a user's MJCF."""
+"""retarget.physics.model: the MuJoCo model built from the project's URDF and profile, or from a
+user's MJCF."""
 
 import mujoco
 import numpy as np
@@ -34,7 +35,8 @@ def talos_model(talos):
 def test_urdf_model_matches_pinocchio_mass_joints_and_limits(talos, talos_model):
     m = talos_model.model
     assert m.nu == talos.n_joints == 32
-    assert m.body_subtreemass[talos_model.base_body] == pytest.approx(pin.computeTotalMass(talos.model), rel=1e-9)
+    assert m.body_subtreemass[talos_model.base_body] == pytest.approx(pin.computeTotalMass(talos.model),
+                                                                      rel=1e-9)
     assert m.body(talos_model.base_body).name == "base_link"
     assert m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE  # floating base, not actuated
     assert not np.any(m.actuator_trnid[:, 0] == 0)
@@ -42,7 +44,8 @@ def test_urdf_model_matches_pinocchio_mass_joints_and_limits(talos, talos_model)
     from retarget.physics.model import efforts_from_urdf
 
     better = efforts_from_urdf(talos.profile.extra["effort_from"])
-    expected = [better.get(n, e) for n, e in zip(talos.joint_names, talos.model.effortLimit[talos.idx_v], strict=True)]
+    expected = [better.get(n, e)
+                for n, e in zip(talos.joint_names, talos.model.effortLimit[talos.idx_v], strict=True)]
     np.testing.assert_allclose(talos_model.effort_limit, expected)
     assert talos_model.effort_limit[talos.joint_index("arm_left_2_joint")] == pytest.approx(100.0)
     np.testing.assert_allclose(m.actuator_forcerange[talos_model.actuator_index, 1], talos_model.effort_limit)
@@ -75,13 +78,15 @@ def test_only_the_sole_boxes_touch_the_floor_when_standing(talos, talos_model):
     q[2] -= 0.001  # 1 mm into the floor
     data.qpos[:] = talos_model.qpos(q)
     mujoco.mj_forward(m, data)
-    touching = {int(c.geom2) if c.geom1 == talos_model.floor_geom else int(c.geom1) for c in data.contact[:data.ncon]}
+    touching = {int(c.geom2) if c.geom1 == talos_model.floor_geom else int(c.geom1)
+                for c in data.contact[:data.ncon]}
     soles = set().union(*talos_model.sole_geoms.values())
     assert touching == soles and len(soles) == 2
     assert data.ncon == 8  # four corners per box
     for side, sole in talos.profile.soles.items():
         (geom,) = talos_model.sole_geoms[side]
-        np.testing.assert_allclose(m.geom_size[geom][:2], [(sole.x[1] - sole.x[0]) / 2, (sole.y[1] - sole.y[0]) / 2])
+        np.testing.assert_allclose(m.geom_size[geom][:2],
+                                   [(sole.x[1] - sole.x[0]) / 2, (sole.y[1] - sole.y[0]) / 2])
 
 
 def test_g1_sole_frame_added_on_a_parent_link_lands_where_pinocchio_puts_it():
@@ -109,7 +114,8 @@ def test_menagerie_models_load_with_their_own_limits_and_matching_soles(talos):
     pm = from_mjcf(MENAGERIE_TALOS, talos)
     assert pm.model.nu == talos.n_joints
     assert check_soles(pm) < 0.005
-    assert pm.effort_limit[pm.joint_names.index("leg_left_4_joint")] == 400.0  # Menagerie's, not the URDF's 300
+    # Menagerie's, not the URDF's 300
+    assert pm.effort_limit[pm.joint_names.index("leg_left_4_joint")] == 400.0
     g1 = load_robot("g1")
     pm = from_mjcf(require(MENAGERIE_G1), g1)
     assert len(pm.sole_geoms["left"]) == 4  # the four contact spheres
@@ -124,7 +130,7 @@ def test_bad_mjcf_inputs_raise_project_errors(tmp_path, talos):
     with pytest.raises(InputError, match="cannot load MJCF"):
         from_mjcf(broken, talos)
     other = tmp_path / "box.xml"
-    other.write_text('<mujoco><worldbody><body name="base_link"><freejoint/><geom type="box" size=".1 .1 .1"/>'
-                     '</body></worldbody></mujoco>')
+    other.write_text('<mujoco><worldbody><body name="base_link"><freejoint/>'
+                     '<geom type="box" size=".1 .1 .1"/></body></worldbody></mujoco>')
     with pytest.raises(ProfileError, match="lacks joints"):
         from_mjcf(other, talos)

@@ -1,10 +1,11 @@
-"""retarget.physics.simulate: does the robot stay up in MuJoCo? Synthetic cases with a known answer and real clips.
+"""retarget.physics.simulate: does the robot stay up in MuJoCo? Synthetic cases with a known answer
+and real clips.
 
 * standing still (TALOS, G1) stays up without slipping;
 * tipping the body forward until the centre of mass is 0.3 m ahead (beyond the toes) falls;
 * the real upper-body and bow clips, stabilised for TALOS (``retarget.convert`` default), stay up
-  with less than 2 mm of foot slip; the stepping clips (kick, walks) stay up with less than 5 mm; the kinematic (``stabilise=False``) bow falls, so the check
-  shows what the stabiliser does.
+  with less than 2 mm of foot slip; the stepping clips (kick, walks) stay up with less than 5 mm;
+  the kinematic (``stabilise=False``) bow falls, so the check shows what the stabiliser does.
 
 Torque limits: the TALOS URDF the project uses (example-robot-data ``talos_reduced.urdf``) gives the
 shoulder (``arm_*_2_joint``) 22.3 N m, where ``talos_full_v2.urdf`` and the MuJoCo Menagerie model

@@ -1,4 +1,5 @@
-"""retarget.physics.synthetic: reference trajectories with a known answer (standing; leaning past the toes)."""
+"""retarget.physics.synthetic: reference trajectories with a known answer (standing; leaning past
+the toes)."""
 
 import numpy as np
 import pinocchio as pin

@@ -1,4 +1,5 @@
-"""retarget.physics.video: ``retarget simulate --video`` renders offscreen and writes an MP4, or says in one line why not.
+"""retarget.physics.video: ``retarget simulate --video`` renders offscreen and writes an MP4, or says
+in one line why not.
 
 MuJoCo picks its OpenGL backend when first imported, so each case runs the command in a fresh
 process with ``MUJOCO_GL`` set. The rendering case needs EGL (Debian: libegl1, libegl-mesa0) and
@@ -27,14 +28,15 @@ def _simulate(args, backend):
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["MUJOCO_GL"] = backend
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "retarget.physics.cli", *args], capture_output=True, text=True, env=env,
-                          cwd=REPO, timeout=300)
+    return subprocess.run([sys.executable, "-m", "retarget.physics.cli", *args], capture_output=True,
+                          text=True, env=env, cwd=REPO, timeout=300)
 
 
 def _egl_available() -> bool:
     probe = ("import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)")
     env = {**os.environ, "MUJOCO_GL": "egl"}
-    return subprocess.run([sys.executable, "-c", probe], capture_output=True, env=env, timeout=120).returncode == 0
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, env=env,
+                          timeout=120).returncode == 0
 
 
 def test_video_is_rendered_and_written(trajectory, tmp_path):

@@ -194,7 +194,8 @@ def test_batched_offline_equals_frame_loop(model, fps):
     assert np.abs(ours.velocities - ref.velocities).max() < 1e-9
     assert np.abs(ours.accelerations - ref.accelerations).max() < 1e-9
     for n in (2, 3, 17):
-        short, ref = smooth_offline(angles[:n], fps, valid[:n], model), _smooth_offline_loop(angles[:n], fps, valid[:n], model)
+        short, ref = (smooth_offline(angles[:n], fps, valid[:n], model),
+                      _smooth_offline_loop(angles[:n], fps, valid[:n], model))
         assert np.allclose(short.positions, ref.positions, atol=1e-12, equal_nan=True)
 
 

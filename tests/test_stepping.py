@@ -6,7 +6,8 @@ import retarget
 from retarget.stepping import foot_motion
 from tests.conftest import DATA, require
 
-PLANTED = ["mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh", "mocap/bandai/dataset-1_bow_normal_001.bvh",
+PLANTED = ["mocap/bandai/dataset-2_raise-up-right-hand_normal_001.bvh",
+           "mocap/bandai/dataset-1_bow_normal_001.bvh",
            "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh", "trackers/kinect_v2/Ges01_wavehand.csv"]
 STEPPING = ["mocap/bandai/dataset-2_walk_normal_001.bvh", "mocap/bandai/dataset-1_kick_normal_001.bvh",
             "mocap/cmu/bvh11_131_01.bvh", "mocap/cmu/bvh11_131_03.bvh", "mocap/cmu/fairmotion_01_01.bvh"]

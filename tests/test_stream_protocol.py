@@ -1,4 +1,5 @@
-"""retarget.stream.protocol: the JSON datagram format; fuzzed decoding never raises anything but ProtocolError."""
+"""retarget.stream.protocol: the JSON datagram format; fuzzed decoding never raises anything but
+ProtocolError."""
 
 import json
 
@@ -40,7 +41,8 @@ def test_fuzz_bytes(data):
 
 
 json_values = st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
-                           lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=8), c, max_size=4),
+                           lambda c: (st.lists(c, max_size=4)
+                                      | st.dictionaries(st.text(max_size=8), c, max_size=4)),
                            max_leaves=20)
 
 

@@ -15,7 +15,8 @@ CLIP = "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh"
 
 def frames_of(motion):
     for k in range(motion.n_frames):
-        yield TrackerFrame(k / motion.fps, {s: (motion.positions[k, i], motion.orientations[k, i], bool(motion.valid[k, i]))
+        yield TrackerFrame(k / motion.fps, {s: (motion.positions[k, i], motion.orientations[k, i],
+                                                bool(motion.valid[k, i]))
                                             for i, s in enumerate(motion.segments)})
 
 
@@ -29,9 +30,11 @@ def check_invariants(session, commands):
     robot = session.robot
     q = np.array([c.joint_positions for c in commands])
     assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
-    configs = np.array([np.concatenate([c.base_position, c.base_orientation, c.joint_positions]) for c in commands])
+    configs = np.array([np.concatenate([c.base_position, c.base_orientation, c.joint_positions])
+                        for c in commands])
     dt = np.diff([c.time for c in commands])[:, None]   # a dropout makes one step span several frames
-    v = np.array([pin.difference(robot.model, a, b) for a, b in zip(configs[:-1], configs[1:], strict=True)]) / dt
+    v = np.array([pin.difference(robot.model, a, b)
+                  for a, b in zip(configs[:-1], configs[1:], strict=True)]) / dt
     assert np.all(np.abs(v[:, 6:]) <= robot.velocity_limit)
     data = robot.model.createData()
     start = {}
@@ -107,7 +110,8 @@ def test_scalar_frame_mapping_equals_batch_decomposition():
 
     rng = np.random.default_rng(2)
     session = StreamingRetargeter("talos", fps=30.0)
-    segments = {c.spec.parent_segment for c in session.chains} | {c.spec.child_segment for c in session.chains}
+    segments = ({c.spec.parent_segment for c in session.chains}
+                | {c.spec.child_segment for c in session.chains})
     poses = {s: (rng.normal(size=3), Rotation.random(random_state=rng).as_quat(), True) for s in segments}
     poses["pelvis"] = (np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), True)
     poses["chest"] = (np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.0, 0.0, 1.0]), True)

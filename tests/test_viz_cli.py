@@ -1,4 +1,5 @@
-"""retarget.viz.cli: `retarget preview` and `retarget report` as the command line runs them; bad input exits 2 with one line."""
+"""retarget.viz.cli: `retarget preview` and `retarget report` as the command line runs them; bad input
+exits 2 with one line."""
 
 from __future__ import annotations
 
@@ -55,7 +56,8 @@ def test_preview_html_command(sample_npz, tmp_path, capsys):
     commands = scene_commands(out.read_text())
     anim = next(c for c in commands if c["type"] == "set_animation")
     assert anim["options"]["repetitions"] == float("inf")
-    assert any(c["path"].startswith("/meshcat/retarget/human/") for c in commands if c["type"] == "set_object")
+    assert any(c["path"].startswith("/meshcat/retarget/human/") for c in commands
+               if c["type"] == "set_object")
 
 
 def test_missing_and_foreign_files(sample_npz, tmp_path, capsys):
@@ -113,7 +115,8 @@ def test_live_preview_serves_until_ctrl_c(sample_npz):
     import sys
     import urllib.request
 
-    proc = subprocess.Popen([sys.executable, "-m", "retarget.viz.cli", "preview", str(sample_npz), "--no-browser", "-q"],
+    proc = subprocess.Popen([sys.executable, "-m", "retarget.viz.cli", "preview", str(sample_npz),
+                             "--no-browser", "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         first = proc.stdout.readline().strip()

@@ -1,4 +1,5 @@
-"""retarget.viz.report / viz.plots / viz.series: every file written, the JSON matches the trajectory, real images."""
+"""retarget.viz.report / viz.plots / viz.series: every file written, the JSON matches the trajectory,
+real images."""
 
 from __future__ import annotations
 
@@ -52,7 +53,8 @@ def test_json_matches_the_trajectory_summary(report):
     assert data["robot"] == "talos" and data["frames"] == traj.n_frames and data["fps"] == traj.fps
     s, m = traj.metadata["summary"], data["measured"]
     # the report's own measurements from the arrays agree with the conversion's figures
-    for key in ("zmp_margin_min_mm", "zmp_margin_mean_mm", "zmp_centre_distance_mean_mm", "zmp_centre_distance_max_mm"):
+    for key in ("zmp_margin_min_mm", "zmp_margin_mean_mm", "zmp_centre_distance_mean_mm",
+                "zmp_centre_distance_max_mm"):
         assert m[key] == pytest.approx(s[key], abs=1e-6), key
     assert m["zmp_inside_all_frames"] == s["zmp_inside_all_frames"]
     assert max(m["sole_drift_max_mm"].values()) == pytest.approx(s["sole_drift_mm"], abs=1e-6)

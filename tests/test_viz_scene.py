@@ -1,4 +1,5 @@
-"""retarget.viz.scene / viz.skeleton / viz.meshes: what the preview draws, checked against the model and the capture."""
+"""retarget.viz.scene / viz.skeleton / viz.meshes: what the preview draws, checked against the model
+and the capture."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""retarget.viz.viewer / viz.browser: the self-contained HTML animation, its rendering in headless Chromium, the live server."""
+"""retarget.viz.viewer / viz.browser: the self-contained HTML animation, its rendering in headless
+Chromium, the live server."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ def read_png(path) -> np.ndarray:
 
 
 def changed_mask(image: np.ndarray, reference: np.ndarray, threshold: float = 24.0) -> np.ndarray:
-    """(H, W) bool: pixels whose colour differs from the reference by more than ``threshold`` (0-255, max channel)."""
+    """(H, W) bool: pixels whose colour differs from the reference by more than ``threshold``
+    (0-255, max channel)."""
     assert image.shape == reference.shape
     return np.max(np.abs(image.astype(np.int16) - reference.astype(np.int16)), axis=2) > threshold
 
@@ -97,7 +99,8 @@ def test_export_embeds_meshes_and_the_animation(exported):
 
 @pytest.fixture(scope="module")
 def shots(exported, tmp_path_factory):
-    """Chromium screenshots: the robot at 0.3 s (lead-in) and 2.0 s (waving), and the robot-less scene at 2.0 s."""
+    """Chromium screenshots: the robot at 0.3 s (lead-in) and 2.0 s (waving), and the robot-less scene
+    at 2.0 s."""
     from retarget.viz.browser import find_chromium, screenshot
 
     if find_chromium() is None:
@@ -105,7 +108,8 @@ def shots(exported, tmp_path_factory):
     _, _, shown, empty = exported
     folder = tmp_path_factory.mktemp("shots")
     jobs = {"early": (shown, 300), "late": (shown, 2000), "empty": (empty, 2000)}
-    return {k: read_png(screenshot(html, folder / f"{k}.png", (1024, 768), budget)) for k, (html, budget) in jobs.items()}
+    return {k: read_png(screenshot(html, folder / f"{k}.png", (1024, 768), budget))
+            for k, (html, budget) in jobs.items()}
 
 
 def test_headless_chromium_draws_the_robot_offline(shots):
@@ -115,7 +119,8 @@ def test_headless_chromium_draws_the_robot_offline(shots):
     robot = coverage(changed_mask(late, empty))
     # the robot covers a sensible share of the picture, framed inside it, not cut by the edges
     assert 0.04 < robot["share"] < 0.5, robot
-    assert robot["top"] > 0.02 and robot["bottom"] < 0.98 and robot["left"] > 0.02 and robot["right"] < 0.98, robot
+    assert (robot["top"] > 0.02 and robot["bottom"] < 0.98
+            and robot["left"] > 0.02 and robot["right"] < 0.98), robot
     assert robot["bottom"] - robot["top"] > 0.5, robot  # a whole standing robot: more than half the height
 
 
@@ -126,7 +131,8 @@ def test_the_animation_plays(shots):
 
 
 def test_live_viewer_serves_the_scene():
-    """preview() starts a meshcat server; a websocket client (what the browser runs) receives the whole scene."""
+    """preview() starts a meshcat server; a websocket client (what the browser runs) receives the
+    whole scene."""
     import umsgpack
     from tornado.websocket import websocket_connect
 

@@ -123,7 +123,8 @@ def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.
     ready.wait(10)
     # the tracker replays from its own process, as a real one would: a replay thread here would share
     # the interpreter lock with the server and add its own work to the measured latency
-    code = (f"from retarget.stream.udp import replay; replay({str(clip)!r}, 'udp://127.0.0.1:{rx}', rate={float(rate)!r})")
+    code = (f"from retarget.stream.udp import replay; "
+            f"replay({str(clip)!r}, 'udp://127.0.0.1:{rx}', rate={float(rate)!r})")
     subprocess.run([sys.executable, "-c", code], check=True)
     server.join(60)
     sink.close()
@@ -145,7 +146,8 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
     def limiting():
         s = smoothstep(n_lead)[:, None]
         path = np.vstack([standing + s * (smoothed.positions[0] - standing), smoothed.positions])
-        return limit(path, motion.fps, limits, zone=opts.limit_zone, start=np.clip(standing, limits.lower, limits.upper))
+        return limit(path, motion.fps, limits, zone=opts.limit_zone,
+                     start=np.clip(standing, limits.lower, limits.upper))
 
     t_limit, limited = _best(limiting, repeat)
     result = BenchResult(str(clip), robot_name, int(limited.positions.shape[0]))
@@ -156,8 +158,10 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
     if native is not None:
         runs.append(("qp", "python", "balance_qp_python"))
     for solver, engine, key in runs:
-        t, balanced_s = _best(lambda s=solver, e=engine: track(robot, limited.positions, limited.velocities, motion.fps,
-                                                               options=BalanceOptions(solver=s, engine=e)), repeat)
+        t, balanced_s = _best(lambda s=solver, e=engine: track(robot, limited.positions, limited.velocities,
+                                                               motion.fps,
+                                                               options=BalanceOptions(solver=s, engine=e)),
+                              repeat)
         result.seconds[key] = t
         if key == "balance_qp":
             balanced = balanced_s
@@ -165,7 +169,8 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
     tmp = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="retarget-bench-"))
     t_write, _ = _best(lambda: traj.save(tmp / "retarget.bench.npz"), repeat)
     result.seconds.update({"read": t_read, "map": t_map, "smooth": t_smooth, "limit": t_limit,
-                           "evaluate": traj.metadata["summary"]["stage_seconds"]["evaluate"], "write": t_write,
+                           "evaluate": traj.metadata["summary"]["stage_seconds"]["evaluate"],
+                           "write": t_write,
                            "convert": t_read + t_convert + t_write})
     result.fps = {k: result.frames / v if v > 0 else float("inf") for k, v in result.seconds.items()}
     floor = min(kinematic_floor(robot, balanced.configurations) for _ in range(repeat))
@@ -193,14 +198,16 @@ def run_benchmark(clip: str | Path, robot_name: str = "talos", repeat: int = 3, 
 
 def format_table(result: BenchResult) -> str:
     """Markdown table of a benchmark result."""
-    lines = [f"clip {result.clip}, robot {result.robot}, {result.frames} output frames, balance engine {result.engine}",
+    lines = [f"clip {result.clip}, robot {result.robot}, {result.frames} output frames, "
+             f"balance engine {result.engine}",
              "", "| stage | seconds | frames/s |", "|---|---|---|"]
-    order = ["read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "balance_qp_python", "evaluate", "write",
-             "convert"]
+    order = ["read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "balance_qp_python", "evaluate",
+             "write", "convert"]
     for key in order:
         if key in result.seconds:
             lines.append(f"| {key} | {result.seconds[key]:.4f} | {result.fps[key]:.0f} |")
-    lines.append(f"| kinematic floor (FK + Jacobians) | {result.floor_seconds:.4f} | {result.fps['kinematic_floor']:.0f} |")
+    lines.append(f"| kinematic floor (FK + Jacobians) | {result.floor_seconds:.4f} | "
+                 f"{result.fps['kinematic_floor']:.0f} |")
     if result.floor_native_seconds:
         lines.append(f"| kinematic floor, C++ loop | {result.floor_native_seconds:.4f} | "
                      f"{result.fps['kinematic_floor_native']:.0f} |")
@@ -213,6 +220,7 @@ def format_table(result: BenchResult) -> str:
                      f"{s['seconds_10x']:.2f} s: {s['ratio']:.1f}x time for 10x frames")
     if result.stream:
         st = result.stream
-        lines.append(f"stream (UDP loopback, real time): {st['frames']} frames, latency p50 {st['latency_p50_ms']:.2f} ms, "
+        lines.append(f"stream (UDP loopback, real time): {st['frames']} frames, "
+                     f"latency p50 {st['latency_p50_ms']:.2f} ms, "
                      f"p99 {st['latency_p99_ms']:.2f} ms")
     return "\n".join(lines)

@@ -63,12 +63,14 @@ def cmd_stream(args: argparse.Namespace) -> int:
     parse_address(args.send)
     session = StreamingRetargeter(args.robot, fps=args.fps, lead_in=args.lead_in, solver=args.solver)
     print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr)
-    report = serve(session, args.listen, args.send, max_frames=args.max_frames, idle_timeout=args.idle_timeout)
+    report = serve(session, args.listen, args.send, max_frames=args.max_frames,
+                   idle_timeout=args.idle_timeout)
     summary = report.summary()
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{summary['frames']} frames; {summary['malformed']} malformed, {summary['out_of_order']} out of order, "
+        print(f"{summary['frames']} frames; {summary['malformed']} malformed, "
+              f"{summary['out_of_order']} out of order, "
               f"{summary['gap_frames']} predicted for gaps; latency p50 {summary['latency_p50_ms']:.2f} ms, "
               f"p99 {summary['latency_p99_ms']:.2f} ms")
     return 0

@@ -25,7 +25,8 @@ __all__ = ["cmd_convert", "overrides", "stderr_console"]
 
 def overrides(args: argparse.Namespace) -> dict[str, Any]:
     """The reader overrides given on the command line."""
-    return {k: getattr(args, k) for k in ("unit", "up", "mapping", "convention", "fps") if getattr(args, k, None) is not None}
+    return {k: getattr(args, k) for k in ("unit", "up", "mapping", "convention", "fps")
+            if getattr(args, k, None) is not None}
 
 
 def _batch_inputs(spec: str) -> list[Path] | None:
@@ -45,13 +46,15 @@ CAPTURE_SUFFIXES = (".bvh", ".mvnx", ".csv", ".npz")
 def _convert_options(args: argparse.Namespace) -> dict[str, Any]:
     return dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
                 smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor,
-                gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height, output_fps=args.output_fps)
+                gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height,
+                output_fps=args.output_fps)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
     """``retarget convert``: one file (in memory, or streamed for BVH -> NPZ) or a batch."""
     if args.urdf and not args.profile:
-        raise RetargetError("--urdf needs --profile (a robot profile YAML naming soles, chains and landmarks)")
+        raise RetargetError("--urdf needs --profile "
+                            "(a robot profile YAML naming soles, chains and landmarks)")
     if args.velocity_factor > 1:
         raise RetargetError(f"--velocity-factor must be in (0, 1], got {args.velocity_factor}")
     if args.jobs < 1:
@@ -60,7 +63,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
     if batch is not None:
         return _convert_batch(args, batch)
     robot_name = Path(args.profile).stem if args.profile else args.robot
-    out = Path(args.output) if args.output else Path(f"{Path(args.input).stem}_{robot_name}.{args.format or 'npz'}")
+    out = (Path(args.output) if args.output
+           else Path(f"{Path(args.input).stem}_{robot_name}.{args.format or 'npz'}"))
     options = _convert_options(args)
     if _streams(args, out, options):
         return _convert_streamed(args, out, options)

@@ -36,7 +36,8 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("input overrides (guessed when omitted)")
     g.add_argument("--unit", help="length unit of the file: m, cm, mm, inch, cmu, or metres per unit")
     g.add_argument("--up", choices=("y", "z"), help="up axis of the file")
-    g.add_argument("--mapping", metavar="FILE", help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
+    g.add_argument("--mapping", metavar="FILE",
+                   help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
     g.add_argument("--convention", help="force a naming convention (cmu, bandai, mixamo, lafan1, xsens)")
     g.add_argument("--fps", type=positive_float, help="frame rate, for files without timing")
 
@@ -76,22 +77,27 @@ def add_convert(sub) -> None:
     p.add_argument("--robot", default="talos", help="bundled robot: talos (default) or g1")
     p.add_argument("--urdf", help="any other robot: its URDF (with --profile)")
     p.add_argument("--profile", help="robot profile YAML (see data/robots/*.yaml)")
-    p.add_argument("-o", "--output", help="output file (default: <input stem>_<robot>.npz here); batch: output folder")
+    p.add_argument("-o", "--output",
+                   help="output file (default: <input stem>_<robot>.npz here); batch: output folder")
     p.add_argument("--jobs", type=int, default=1, help="batch: parallel processes (default 1)")
-    p.add_argument("--format", choices=("npz", "csv"), help="output format (default: from the suffix, else npz)")
+    p.add_argument("--format", choices=("npz", "csv"),
+                   help="output format (default: from the suffix, else npz)")
     p.add_argument("--solver", choices=("qp", "pinv"), default="qp", help="IK solver (default qp)")
     p.add_argument("--no-stabilise", dest="stabilise", action="store_false",
                    help="kinematic result only (base placed so the lower sole rests on z = 0)")
     p.add_argument("--calibration", type=calibration_frame, default="auto",
-                   help="calibration frame: auto (T-pose at the start, else first), first, tpose, or an index")
+                   help="calibration frame: auto (T-pose at the start, else first), first, tpose, "
+                        "or an index")
     p.add_argument("--smoothing", choices=("offline", "causal"), default="offline", help="Kalman mode")
-    p.add_argument("--lead-in", type=non_negative_float, default=1.0, help="seconds of blend from standing (1.0)")
+    p.add_argument("--lead-in", type=non_negative_float, default=1.0,
+                   help="seconds of blend from standing (1.0)")
     p.add_argument("--velocity-factor", type=positive_float, default=0.8,
                    help="limiter speed as a fraction of the URDF velocity limit (0.8)")
     p.add_argument("--output-fps", type=positive_float, default=None,
                    help="trajectory rate, Hz (default: the capture's; the capture is resampled first)")
     p.add_argument("--gamma", type=non_negative_float, default=0.5, help="ZMP P-control gain, 1/s (0.5)")
-    p.add_argument("--k-xi", type=non_negative_float, default=4.0, help="capture-point feedback gain, 1/s (4.0)")
+    p.add_argument("--k-xi", type=non_negative_float, default=4.0,
+                   help="capture-point feedback gain, 1/s (4.0)")
     p.add_argument("--variable-height", action="store_true",
                    help="LIPM with w2 = (z_com'' + g) / (z_com - z_zmp) instead of g / z_c")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -101,7 +107,8 @@ def add_convert(sub) -> None:
 
 def add_later_stages(sub) -> None:
     """export, preview, report, dmp, learn, simulate: their arguments come from their packages."""
-    p = sub.add_parser("export", help=retarget.exporters.cli.HELP, description=retarget.exporters.cli.DESCRIPTION)
+    p = sub.add_parser("export", help=retarget.exporters.cli.HELP,
+                       description=retarget.exporters.cli.DESCRIPTION)
     retarget.exporters.cli.add_arguments(p)
     for name, (help_text, description, add, _run) in retarget.viz.cli.COMMANDS.items():
         add(sub.add_parser(name, help=help_text, description=description))
@@ -119,17 +126,18 @@ def add_later_stages(sub) -> None:
         add, _ = retarget.learn.cli.COMMANDS[words]
         add(learn_sub.add_parser(words.split()[1], help=help_text, description=help_text))
     p = sub.add_parser("simulate", help="play a trajectory on a simulated robot (MuJoCo) and judge it",
-                       description="Play a trajectory in MuJoCo at 1 kHz (free base, sole contact boxes, PD + "
-                       "inverse-dynamics feed-forward) and report whether the robot stands: fall, foot slip, "
-                       "centre-of-pressure margin, tracking error, torque use. Exit 0: stood; 1: fell or slipped.")
+                       description="Play a trajectory in MuJoCo at 1 kHz (free base, sole contact boxes, "
+                       "PD + inverse-dynamics feed-forward) and report whether the robot stands: fall, "
+                       "foot slip, centre-of-pressure margin, tracking error, torque use. Exit 0: stood; "
+                       "1: fell or slipped.")
     retarget.physics.cli.add_arguments(p)
 
 
 def add_bench(sub) -> None:
     p = sub.add_parser("bench", help="time every stage against the kinematic floor",
-                       description="Benchmark the conversion stage by stage on one clip, in one run: frames per "
-                       "second per stage and whole, the kinematic floor (FK + Jacobians) and the ratio to it, "
-                       "scaling with clip length, peak memory.")
+                       description="Benchmark the conversion stage by stage on one clip, in one run: "
+                       "frames per second per stage and whole, the kinematic floor (FK + Jacobians) and "
+                       "the ratio to it, scaling with clip length, peak memory.")
     p.add_argument("--robot", default="talos", help="talos (default) or g1")
     p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
     p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
@@ -140,8 +148,9 @@ def add_bench(sub) -> None:
 
 def add_stream(sub) -> None:
     p = sub.add_parser("stream", help="retarget a live body-tracker stream (UDP JSON)",
-                       description="Receive tracker frames (one JSON datagram each, see retarget/stream/protocol.py) "
-                       "and send balanced robot commands, one per frame: causal filter, limiter, stabiliser and IK.")
+                       description="Receive tracker frames (one JSON datagram each, see "
+                       "retarget/stream/protocol.py) and send balanced robot commands, one per frame: "
+                       "causal filter, limiter, stabiliser and IK.")
     p.add_argument("--listen", required=True, help="udp://HOST:PORT to receive tracker frames on")
     p.add_argument("--send", required=True, help="udp://HOST:PORT to send commands to")
     p.add_argument("--robot", default="talos", help="talos (default) or g1")
@@ -149,7 +158,8 @@ def add_stream(sub) -> None:
     p.add_argument("--solver", choices=("qp", "pinv"), default="qp")
     p.add_argument("--lead-in", type=non_negative_float, default=1.0, help="seconds of blend from standing")
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many commands")
-    p.add_argument("--idle-timeout", type=positive_float, default=5.0, help="stop after this long without data (s)")
+    p.add_argument("--idle-timeout", type=positive_float, default=5.0,
+                   help="stop after this long without data (s)")
     p.add_argument("--json", action="store_true", help="print the final report as JSON")
 
 
@@ -158,5 +168,6 @@ def add_replay(sub) -> None:
                        description="Stream any readable capture file as tracker frames (UDP JSON).")
     p.add_argument("file", help="capture file")
     p.add_argument("--to", required=True, help="udp://HOST:PORT")
-    p.add_argument("--rate", type=non_negative_float, default=1.0, help="playback speed (1 = real time, 0 = flat out)")
+    p.add_argument("--rate", type=non_negative_float, default=1.0,
+                   help="playback speed (1 = real time, 0 = flat out)")
     add_input_options(p)

@@ -13,16 +13,20 @@ def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
     if out is not None:
         lines.append(f"wrote       {out}")
     lines += [
-        f"robot       {traj.robot} ({len(traj.joint_names)} joints), solver {traj.metadata['options']['solver']}"
+        f"robot       {traj.robot} ({len(traj.joint_names)} joints), "
+        f"solver {traj.metadata['options']['solver']}"
         + ("" if traj.metadata["options"]["stabilise"] else ", NOT stabilised (kinematic)"),
-        f"frames      {s['frames']} ({s['duration_s']:.2f} s, {s['lead_in_frames']} lead-in) in {s['compute_time_s']:.2f} s "
+        f"frames      {s['frames']} ({s['duration_s']:.2f} s, {s['lead_in_frames']} lead-in) "
+        f"in {s['compute_time_s']:.2f} s "
         f"({s['realtime_factor']:.1f}x real time)",
-        f"soles       start height {s['sole_start_height_mm']:.3f} mm; drift {s['sole_drift_mm']:.3f} mm, {s['sole_drift_deg']:.4f} deg",
+        f"soles       start height {s['sole_start_height_mm']:.3f} mm; "
+        f"drift {s['sole_drift_mm']:.3f} mm, {s['sole_drift_deg']:.4f} deg",
         f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm, mean {s['zmp_margin_mean_mm']:.1f} mm"
         f" ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'} the support polygon on every frame"
         f"{'' if s['zmp_inside_all_frames'] else ': not on every frame'}); distance from centre mean "
         f"{s['zmp_centre_distance_mean_mm']:.1f} mm, max {s['zmp_centre_distance_max_mm']:.1f} mm",
-        f"limits      {s['position_limit_violations']} position and {s['velocity_limit_violations']} velocity violations;"
+        f"limits      {s['position_limit_violations']} position and "
+        f"{s['velocity_limit_violations']} velocity violations;"
         f" limiter active on {len(s['limiter_frames'])} joints; QP relaxed on {s['qp_relaxed_frames']} frames"
         + (f", ZMP margin not reached on {s['zmp_margin_shortfall_frames']} frames"
            if s.get("zmp_margin_shortfall_frames") else ""),

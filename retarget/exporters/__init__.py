@@ -2,7 +2,8 @@
 
 Formats (``--format``), one module each:
 
-* ``csv`` (:mod:`retarget.exporters.plain_csv`): time, base position, base quaternion x,y,z,w, joints; header row.
+* ``csv`` (:mod:`retarget.exporters.plain_csv`): time, base position, base quaternion x,y,z,w, joints;
+  header row.
 * ``isaaclab-amp`` (:mod:`retarget.exporters.isaaclab_amp`): Isaac Lab AMP NPZ: dofs, every link's pose
   (quaternion w,x,y,z) and velocity, world frame.
 * ``beyondmimic`` (:mod:`retarget.exporters.beyondmimic`): headerless CSV: base x,y,z, quaternion x,y,z,w,
@@ -17,8 +18,9 @@ Library use::
     retarget.exporters.export(traj, "clip.pkl", "gmr", robot="g1")       # from a Trajectory in memory
 
 The supporting modules: :mod:`retarget.exporters.registry` (formats by name, atomic writing),
-:mod:`retarget.exporters.model` (which robot model, joint order, configurations), :mod:`retarget.exporters.bodies`
-(link poses and velocities by Pinocchio forward kinematics), :mod:`retarget.exporters.quaternions`
+:mod:`retarget.exporters.model` (which robot model, joint order, configurations),
+:mod:`retarget.exporters.bodies` (link poses and velocities by Pinocchio forward kinematics),
+:mod:`retarget.exporters.quaternions`
 (x,y,z,w / w,x,y,z conventions, pure numpy), :mod:`retarget.exporters.cli` (``retarget export``).
 """
 
@@ -33,4 +35,5 @@ from retarget.exporters.registry import (
     register,
 )
 
-__all__ = ["ExportResult", "Format", "export", "export_file", "format_names", "formats", "get_format", "register"]
+__all__ = ["ExportResult", "Format", "export", "export_file", "format_names", "formats", "get_format",
+           "register"]

@@ -55,7 +55,8 @@ def motion(traj: Trajectory, model: ExportModel) -> dict:
 
 
 class _PortablePickler(pickle.Pickler):
-    """Pickles arrays as ``numpy.ndarray(shape, dtype, bytearray)``: writeable, readable by NumPy 1.x and 2.x."""
+    """Pickles arrays as ``numpy.ndarray(shape, dtype, bytearray)``: writeable, readable by NumPy 1.x
+    and 2.x."""
 
     def reducer_override(self, obj):
         if type(obj) is np.ndarray and obj.dtype.kind in "biufc":
@@ -72,8 +73,10 @@ def encode(traj: Trajectory, model: ExportModel) -> bytes:
 
 
 def _notes(traj: Trajectory, model: ExportModel) -> list[str]:
-    return [f"bodies      {len(body_frame_ids(model.model))} links, positions in the root frame; root_rot x,y,z,w"]
+    return [f"bodies      {len(body_frame_ids(model.model))} links, positions in the root frame; "
+            "root_rot x,y,z,w"]
 
 
 FORMAT = Format(name="gmr", suffix=".pkl", uses_model=True, encode=encode, notes=_notes,
-                summary="GMR pickle: fps, root_pos, root_rot x,y,z,w, dof_pos, local_body_pos, link_body_list")
+                summary="GMR pickle: fps, root_pos, root_rot x,y,z,w, dof_pos, local_body_pos, "
+                        "link_body_list")

@@ -36,8 +36,8 @@ from retarget.exporters.quaternions import continuous, xyzw_from_matrix, xyzw_to
 from retarget.exporters.registry import Format
 from retarget.trajectory import Trajectory
 
-KEYS = ("fps", "dof_names", "body_names", "dof_positions", "dof_velocities", "body_positions", "body_rotations",
-        "body_linear_velocities", "body_angular_velocities")
+KEYS = ("fps", "dof_names", "body_names", "dof_positions", "dof_velocities", "body_positions",
+        "body_rotations", "body_linear_velocities", "body_angular_velocities")
 
 
 def arrays(traj: Trajectory, model: ExportModel) -> dict[str, np.ndarray]:

@@ -71,7 +71,8 @@ def _from_urdf(urdf: Path, name: str) -> ExportModel:
         model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError with multi-line text
         text = str(exc).strip().splitlines()
-        raise ProfileError(f"{urdf}: cannot build a model ({text[0] if text else type(exc).__name__})") from None
+        raise ProfileError(
+            f"{urdf}: cannot build a model ({text[0] if text else type(exc).__name__})") from None
     return _from_pinocchio(name, model, urdf)
 
 

@@ -1,7 +1,8 @@
 """The export formats by name, and the one entry point that writes any of them.
 
-Each format module (``retarget.exporters.plain_csv``, ``retarget.exporters.isaaclab_amp``, ``retarget.exporters.beyondmimic``,
-``retarget.exporters.gmr``) defines ``FORMAT``, a :class:`Format`; the registry imports them on first use.
+Each format module (``retarget.exporters.plain_csv``, ``retarget.exporters.isaaclab_amp``,
+``retarget.exporters.beyondmimic``, ``retarget.exporters.gmr``) defines ``FORMAT``, a :class:`Format`;
+the registry imports them on first use.
 Writing is atomic (:func:`retarget.files.atomic_write_bytes`): a failed export leaves no file.
 """
 
@@ -17,7 +18,8 @@ from retarget.exporters.model import check_trajectory, joint_order, resolve_mode
 from retarget.files import atomic_write_bytes
 from retarget.trajectory import Trajectory, load_trajectory
 
-_MODULES = ("retarget.exporters.plain_csv", "retarget.exporters.isaaclab_amp", "retarget.exporters.beyondmimic", "retarget.exporters.gmr")
+_MODULES = ("retarget.exporters.plain_csv", "retarget.exporters.isaaclab_amp",
+            "retarget.exporters.beyondmimic", "retarget.exporters.gmr")
 
 
 @dataclass(frozen=True)

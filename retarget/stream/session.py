@@ -119,9 +119,9 @@ class StreamingRetargeter:
         max_gap: at most this many missing frames are predicted for one gap.
     """
 
-    def __init__(self, robot: str | Robot = "talos", fps: float = 30.0, lead_in: float = 1.0, solver: str = "qp",
-                 measurement_std: float = DEFAULT_MEASUREMENT_STD, velocity_factor: float = DEFAULT_VELOCITY_FACTOR,
-                 max_gap: int = 10):
+    def __init__(self, robot: str | Robot = "talos", fps: float = 30.0, lead_in: float = 1.0,
+                 solver: str = "qp", measurement_std: float = DEFAULT_MEASUREMENT_STD,
+                 velocity_factor: float = DEFAULT_VELOCITY_FACTOR, max_gap: int = 10):
         if not fps > 0:
             raise OptionError(f"fps must be > 0, got {fps}")
         if lead_in < 0:
@@ -168,11 +168,14 @@ class StreamingRetargeter:
                 self._reference[chain.name] = first[chain.joints].copy()
         rel = [chain.joints for chain in self.chains if chain.name in self._reference]
         self._relative_idx = np.concatenate(rel) if rel else np.zeros(0, dtype=int)
-        self._relative_ref = (np.concatenate([self._reference[c.name] for c in self.chains if c.name in self._reference])
+        self._relative_ref = (np.concatenate([self._reference[c.name] for c in self.chains
+                                              if c.name in self._reference])
                               if rel else np.zeros(0))
-        self._filter = CausalJointFilter(self._relative(first), self.fps, measurement_std=self.measurement_std)
+        self._filter = CausalJointFilter(self._relative(first), self.fps,
+                                         measurement_std=self.measurement_std)
         limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, self.velocity_factor)
-        self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits, DEFAULT_ZONE)
+        self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits,
+                                DEFAULT_ZONE)
         q0 = robot.q_standing.copy()
         q0[robot.idx_q] = self._limiter.position
         self._tracker = BalanceTracker(robot, self.fps, q0, BalanceOptions(solver=self.solver))
@@ -279,6 +282,7 @@ class StreamingRetargeter:
             base = (self._pelvis @ self._pelvis_ref.T) @ self._base_start
         q = self._tracker.step(self._prev_target, velocity, base)
         self._prev_target = target
-        self._last_velocity = (self.robot.joint_positions(q) - self.robot.joint_positions(self._tracker.history[-2])) * self.fps
+        self._last_velocity = (self.robot.joint_positions(q)
+                               - self.robot.joint_positions(self._tracker.history[-2])) * self.fps
         self._frame_index += 1
         return q
