@@ -27,9 +27,8 @@ Which joint is which segment (a segment's position is its proximal joint):
 * pelvis: the hip-centre joint (Hips / Pelvis), never a floor-level root such as ``joint_Root``;
 * chest: the spine joint from which ``chest -> neck`` spans the upper trunk (CMU ``Chest`` /
   ``Spine``, Bandai ``Chest``, Mixamo and LAFAN1 ``Spine2``, Xsens ``Chest4`` / ``T8``);
-* neck: the neck base, at shoulder height. In both CMU releases the first neck joint
-  (``lowerneck`` / ``Neck``) sits 8 cm below the shoulders at the top of the thorax bone, so the
-  second one (``Neck`` / ``Neck1``, at shoulder height) is used;
+* neck: the neck base, at shoulder height (in both CMU releases the second neck joint, ``Neck`` /
+  ``Neck1``, not ``lowerneck`` / ``Neck``);
 * clavicle: the collar joint; upper_arm: the shoulder; forearm: the elbow; hand: the wrist;
   thigh: the hip; shank: the knee; foot: the ankle; toes: the ball of the foot.
 
@@ -253,7 +252,8 @@ def detect_convention(
     """
     names = list(names)
     if convention is not None and convention not in CONVENTION_NAMES:
-        raise InputError(path, None, f"unknown convention {convention!r} (known: {', '.join(CONVENTION_NAMES)})")
+        raise InputError(path, None,
+                         f"unknown convention {convention!r} (known: {', '.join(CONVENTION_NAMES)})")
     candidates = [c for c in CONVENTIONS if convention is None or c.name == convention]
     matches = [match_convention(names, c) for c in candidates]
     eligible = [m for m in matches if all(seg in m.mapping for seg in DETECTION_REQUIRED)]
@@ -297,11 +297,13 @@ def load_mapping_file(path: str | Path) -> dict[str, str]:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(path, where, f"not valid YAML/JSON: {msg}") from None
     if not isinstance(data, dict) or not data:
-        raise InputError(path, None, "a mapping file must be a non-empty dictionary {canonical_segment: joint_name}")
+        raise InputError(path, None,
+                         "a mapping file must be a non-empty dictionary {canonical_segment: joint_name}")
     out: dict[str, str] = {}
     for key, value in data.items():
         if key not in CANONICAL_SEGMENTS:
-            raise InputError(path, None, f"unknown canonical segment {key!r} (known: {', '.join(CANONICAL_SEGMENTS)})")
+            raise InputError(path, None,
+                             f"unknown canonical segment {key!r} (known: {', '.join(CANONICAL_SEGMENTS)})")
         if not isinstance(value, str) or not value.strip():
             raise InputError(path, None, f"segment {key!r} must map to a joint name, got {value!r}")
         out[key] = value.strip()

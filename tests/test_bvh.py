@@ -23,6 +23,7 @@ from retarget.readers.bvh import (
     forward_kinematics,
     load_bvh,
     local_poses,
+    motion_from_clip,
     parse_bvh,
     read_bvh,
     reencode,
@@ -31,7 +32,8 @@ from retarget.readers.bvh import (
     set_rotation_order,
     write_bvh,
 )
-from retarget.readers.common import UNIT_SCALES, Y_UP_TO_Z_UP
+from retarget.readers.common import UNIT_SCALES
+from retarget.readers.normalise import Y_UP_TO_Z_UP
 from retarget.skeletons import convention_mapping
 from tests.conftest import still_lowest
 
@@ -134,7 +136,6 @@ def test_bandai_root_translation_on_joint_root():
     other = clip_from_poses(clip.joints, moved, rots, clip.frame_time)
     assert np.abs(other.motion[:, :3]).max() > 100  # the root now carries the walk
     a = load_bvh(mocap(BANDAI[3]))
-    from retarget.readers.bvh import motion_from_clip
     b = motion_from_clip(other, "moved.bvh")
     assert np.abs(a.positions - b.positions).max() < 1e-9
 

@@ -6,11 +6,12 @@ import json
 import numpy as np
 import pytest
 
+from retarget.conversion import convert, convert_file
 from retarget.errors import InputError
 from retarget.files import SpooledArray, order_statistic, spooled_median, spooled_percentile
-from retarget.conversion import convert, convert_file
 from retarget.readers import load_bvh
-from retarget.readers.bvh_stream import open_bvh, write_looped_bvh
+from retarget.readers.bvh_stream import open_bvh
+from retarget.readers.bvh_write import write_looped_bvh
 from retarget.trajectory import Trajectory, TrajectoryWriter, load_trajectory
 from tests.conftest import DATA, require
 

@@ -8,21 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError, OptionError
 from retarget.readers import detect_format, load_motion, save_motion_csv, save_motion_npz
-from retarget.readers.common import (
-    UNIT_SCALES,
-    Y_UP_TO_Z_UP,
-    RawCapture,
-    estimate_ground,
-    finish_motion,
-    guess_unit,
-    hold_invalid,
-    parse_unit,
-    quat_multiply,
-    stationary,
-)
+from retarget.readers.body import estimate_ground, stationary
+from retarget.readers.common import UNIT_SCALES, RawCapture, hold_invalid, parse_unit, quat_multiply
+from retarget.readers.normalise import Y_UP_TO_Z_UP, finish_motion, guess_unit
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 FILES = {
@@ -147,8 +139,6 @@ def test_guess_unit(unit):
 
 
 def test_quat_multiply_matches_scipy():
-    from scipy.spatial.transform import Rotation
-
     a, b = Rotation.random(5, random_state=1), Rotation.random(5, random_state=2)
     q = quat_multiply(a.as_quat(), b.as_quat())
     assert np.allclose(Rotation.from_quat(q).as_matrix(), (a * b).as_matrix(), atol=1e-12)

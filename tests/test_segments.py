@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from retarget.errors import InputError
 from retarget.motion import HumanMotion
+from retarget.readers import load_motion
 from retarget.readers.segments import (
     CSV_HEADER,
     format_motion_csv,
@@ -62,8 +63,6 @@ def test_round_trip_synthetic(tmp_path, writer, reader):
 @pytest.mark.parametrize("rel", ["mocap/bandai/dataset-2_walk_normal_001.bvh", "trackers/kinect_v2/Ges05_demopoint.csv",
                                  "trackers/xsens_mvnx/test_mocap.mvnx"])
 def test_round_trip_real(tmp_path, rel):
-    from retarget.readers import load_motion
-
     path = DATA / rel
     if not path.exists():
         pytest.skip(f"real test data not found: {path}")

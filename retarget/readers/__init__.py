@@ -9,8 +9,10 @@ its extension):
 * generic segment CSV (first line ``frame,time,segment,px,...``): :mod:`retarget.readers.segments`;
 * Kinect v2 joint CSV (rows of 1 + 25 x 4 numbers, trailing comma): :mod:`retarget.readers.kinect`.
 
-Every reader ends in :func:`retarget.readers.common.finish_motion`: z up, metres, ground at z = 0,
-facing +x at frame 0, pelvis above the origin at frame 0, and ``info`` filled in.
+Every reader ends in :func:`retarget.readers.normalise.finish_motion`: z up, metres, ground at
+z = 0, facing +x at frame 0, pelvis above the origin at frame 0, and ``info`` filled in.
+:func:`retarget.readers.bvh_stream.open_bvh` reads a BVH file of any length in chunks, to the
+same result.
 """
 
 from __future__ import annotations
@@ -88,7 +90,8 @@ def detect_format(path: str | Path) -> str:
     if ext in (".csv", ".txt"):
         raise InputError(path, "line 1", "unknown CSV: neither the generic segment header "
                                          "'frame,time,segment,...' nor Kinect v2 rows (1 + 25 x 4 numbers)")
-    raise InputError(path, None, "unknown capture format (expected BVH, MVNX, Kinect v2 CSV, segment CSV or NPZ)")
+    raise InputError(path, None,
+                     "unknown capture format (expected BVH, MVNX, Kinect v2 CSV, segment CSV or NPZ)")
 
 
 def load_motion(path: str | Path, **overrides: Any) -> HumanMotion:

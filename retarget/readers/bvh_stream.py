@@ -1,97 +1,57 @@
-"""BVH files of any length in bounded memory: :func:`open_bvh` and :func:`write_looped_bvh`.
+"""BVH files of any length in bounded memory: :func:`open_bvh` -> :class:`BvhStream`.
 
-:func:`open_bvh` reads a BVH file once, chunk by chunk (parse, forward kinematics), keeping only
-what the normalisation of :func:`retarget.readers.common.finish_motion` needs: the canonical
-segments' poses in the file's axes go to a temporary spool file, the whole-clip statistics (up
-axis, body height for the unit, the ground, the stature) are accumulated or spooled per frame and
-evaluated exactly (:func:`retarget.files.spooled_percentile`). :meth:`BvhStream.chunks` then
-yields the normalised :class:`~retarget.motion.HumanMotion` in chunks of ``chunk`` frames. The
-frames are bitwise those of :func:`retarget.readers.bvh.load_bvh` (the same element-wise
-arithmetic, chunk by chunk), and so is ``info`` (tests/test_long_conversion.py checks every real
-clip); so are the error messages of malformed files, with the same precedence (frame count, value
+:func:`open_bvh` reads a BVH file once, chunk by chunk (parse, forward kinematics): the canonical
+segments' poses in the file's axes go to a temporary spool, and the per-frame quantities the
+normalisation needs are summed or spooled. It then plans the normalisation with
+:func:`retarget.readers.normalise.plan_normalisation` (the code :func:`retarget.readers.bvh.load_bvh`
+uses), the whole-clip statistics coming from the spool (:class:`_Pass`), and
+:meth:`BvhStream.chunks` applies it chunk by chunk. The frames, ``info`` and the errors of
+malformed files are those of ``load_bvh``, the errors with the same precedence (frame count, value
 count, bad number, non-finite value, skeleton, coordinates out of range).
 
-Memory: O(chunk) plus a few bytes a frame on disk (about 1.2 kB a frame of spool, deleted on
-:meth:`BvhStream.close` or garbage collection).
+Memory: O(chunk). Disk: the spool, deleted on :meth:`BvhStream.close` or garbage collection.
 """
 
 from __future__ import annotations
 
-import codecs
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 
 from retarget.errors import InputError, RetargetError
-from retarget.files import AtomicFile, SpooledArray, spooled_median, spooled_percentile
-from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
-from retarget.readers import common
-from retarget.readers.bvh import (
-    _TOKEN,
-    MAX_COORDINATE,
-    BvhClip,
-    _checked_values,
-    _fast_values,
-    _first_end_site,
-    _matrix_quats,
-    forward_kinematics,
+from retarget.files import SpooledArray
+from retarget.motion import HumanMotion
+from retarget.readers import textfile
+from retarget.readers.body import ClipMeasures, GroundSamples, frame_heights, still_window, top_offsets
+from retarget.readers.bvh import clip_info, first_corrupt_frame, segment_joints
+from retarget.readers.bvh_clip import BvhClip
+from retarget.readers.bvh_kinematics import forward_kinematics, matrix_quats
+from retarget.readers.bvh_parse import (
+    checked_values,
+    fast_values,
+    is_motion_line,
     motion_header,
     parse_hierarchy,
-    snap_fps,
 )
-from retarget.skeletons import resolve_skeleton
+from retarget.readers.common import normalize_quats
+from retarget.readers.normalise import (
+    Normalisation,
+    plan_normalisation,
+    reader_info,
+    record_normalisation,
+    require_trunk,
+    up_matrix,
+)
+from retarget.readers.samples import SpooledSamples
+from retarget.skeletons import SkeletonMatch, resolve_skeleton
 
 #: Frames per chunk of :func:`open_bvh` (as :data:`retarget.conversion.options.CHUNK_FRAMES`).
 CHUNK_FRAMES = 8192
-_BLOCK = 1 << 20
-
-
-def _check_utf8(path: str | Path) -> None:
-    """InputError as :func:`retarget.readers.bvh._read_text` raises it: unreadable or not UTF-8."""
-    decoder = codecs.getincrementaldecoder("utf-8")()
-    done = 0
-    try:
-        with open(path, "rb") as fh:
-            while True:
-                block = fh.read(_BLOCK)
-                try:
-                    decoder.decode(block, final=not block)
-                except UnicodeDecodeError as exc:
-                    # exc.object: the bytes the decoder held back from the previous block, then this one
-                    at = done - (len(exc.object) - len(block)) + exc.start
-                    fh.seek(0)
-                    line = fh.read(at).count(b"\n") + 1
-                    raise InputError(path, f"line {line}",
-                                     "not UTF-8 text (binary or corrupt file?)") from None
-                if not block:
-                    return
-                done += len(block)
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read: {exc.strerror or exc}") from None
-
-
-def _lines(path: str | Path) -> Iterator[str]:
-    """The file's lines as ``str.splitlines`` gives them on the whole decoded text (BOM dropped),
-    read block by block."""
-    decoder = codecs.getincrementaldecoder("utf-8-sig")()
-    carry = ""
-    with open(path, "rb") as fh:
-        while True:
-            block = fh.read(_BLOCK)
-            text = carry + decoder.decode(block, final=not block)
-            if not block:
-                yield from text.splitlines()
-                return
-            pieces = text.splitlines(keepends=True)
-            # the last piece may go on in the next block (no line end yet, or a CR before an LF)
-            carry = pieces.pop() if pieces else ""
-            for piece in pieces:
-                yield piece.splitlines()[0]
 
 
 class BvhStream:
-    """A BVH file normalised like :func:`retarget.readers.bvh.load_bvh`, read in chunks.
+    """A BVH file normalised like :func:`retarget.readers.bvh.load_bvh`, read in chunks from its spool.
 
     Attributes:
         source: the file.
@@ -103,11 +63,11 @@ class BvhStream:
     """
 
     def __init__(self, source: str, fps: float, segments: tuple[str, ...], n_frames: int, info: dict,
-                 chunk: int, spool: dict[str, SpooledArray], transform: dict):
+                 chunk: int, spool: dict[str, SpooledArray], norm: Normalisation):
         self.source, self.fps, self.segments, self.n_frames, self.info = source, fps, segments, n_frames, info
         self.chunk = chunk
         self._spool = spool
-        self._t = transform
+        self._norm = norm
 
     def __enter__(self) -> BvhStream:
         return self
@@ -121,39 +81,22 @@ class BvhStream:
             s.close()
 
     def _final(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Frames [a, b): positions (M, S, 3), orientations (M, S, 4), head top (M, 3) or None, in
-        the project's world frame (the arithmetic of finish_motion, element by element)."""
-        t = self._t
-        pos = self._spool["pos"].read(a, b) @ t["rot"].T
-        quat = common.quat_multiply(common.matrix_to_quat(t["rot"]), self._spool["quat"].read(a, b))
-        top = self._spool["top"].read(a, b) @ t["rot"].T if "top" in self._spool else None
-        pos = pos * t["scale"]
-        if top is not None:
-            top = top * t["scale"]
-        pos[..., 2] -= t["ground"]
-        if top is not None:
-            top[:, 2] -= t["ground"]
-        pos = pos @ t["rz"].T
-        quat = common.quat_multiply(common.yaw_quat(-t["yaw"]), quat)
-        if top is not None:
-            top = top @ t["rz"].T
-        pos -= t["shift"]
-        return pos, quat, top
+        """Frames [a, b) in the world frame: positions (M, S, 3), orientations (M, S, 4), head top
+        (M, 3) or None."""
+        top = self._spool["top"].read(a, b) if "top" in self._spool else None
+        return self._norm.apply(self._spool["pos"].read(a, b), self._spool["quat"].read(a, b), top)
 
     def chunks(self, start: int = 0) -> Iterator[tuple[int, HumanMotion]]:
         """(first frame, HumanMotion of frames [first, first + chunk)) from frame ``start`` on."""
         for a in range(start, self.n_frames, self.chunk):
-            b = min(a + self.chunk, self.n_frames)
-            pos, quat, _ = self._final(a, b)
-            yield a, HumanMotion(self.fps, self.segments, pos, quat, np.ones((b - a, len(self.segments)), dtype=bool),
-                                 self.source, self.info)
+            yield a, self.frames(a, a + self.chunk)
 
     def frames(self, a: int, b: int) -> HumanMotion:
-        """Frames [a, b) as a HumanMotion."""
+        """Frames [a, b) as a HumanMotion (b clipped to the clip's end)."""
         b = min(b, self.n_frames)
         pos, quat, _ = self._final(a, b)
-        return HumanMotion(self.fps, self.segments, pos, quat, np.ones((b - a, len(self.segments)), dtype=bool),
-                           self.source, self.info)
+        valid = np.ones((b - a, len(self.segments)), dtype=bool)
+        return HumanMotion(self.fps, self.segments, pos, quat, valid, self.source, self.info)
 
     def load(self) -> HumanMotion:
         """The whole clip in memory (what ``load_bvh`` returns)."""
@@ -165,23 +108,23 @@ def open_bvh(
     mapping: str | Path | Mapping[str, str] | None = None, convention: str | None = None,
     fps: float | None = None, chunk: int = CHUNK_FRAMES,
 ) -> BvhStream:
-    """Open a BVH file for chunked reading (arguments as :func:`retarget.readers.bvh.load_bvh`).
+    """Open a BVH file for chunked reading (arguments as :func:`retarget.readers.bvh.load_bvh`;
+    ``chunk``: frames per chunk, at least 2).
 
     Raises:
         InputError: as ``load_bvh`` does, with the same messages.
     """
     src = str(path)
     chunk = max(int(chunk), 2)
-    _check_utf8(path)
-    lines = _lines(path)
+    textfile.check_utf8(path)
+    lines = textfile.lines(path)
     header: list[str] = []
     for line in lines:
         header.append(line)
-        if "MOTION" in _TOKEN.findall(line):
+        if is_motion_line(line):
             break
     joints, motion_line = parse_hierarchy(header, src)
     n_channels = sum(len(j.channels) for j in joints)
-    names = [j.name for j in joints if not j.end_site]
     head: list[tuple[int, str]] = []
     number = motion_line
     for line in lines:
@@ -195,11 +138,25 @@ def open_bvh(
     (fl, ftext), (tl, ttext) = head
     n_frames, frame_time = motion_header(fl, ftext, tl, ttext, motion_line, n_channels, src)
     try:
-        match = resolve_skeleton(names, src, mapping=mapping, convention=convention)
+        match = resolve_skeleton([j.name for j in joints if not j.end_site], src, mapping=mapping,
+                                 convention=convention)
         skeleton_error = None
     except RetargetError as exc:
         match, skeleton_error = None, exc
-    reader = _Pass1(joints, frame_time, n_channels, match, src)
+    reader = _Pass(BvhClip(joints, frame_time, np.zeros((0, n_channels))), match, src, chunk)
+    _read_frames(reader, lines, number, n_frames, tl)
+    for err in (reader.count_error, reader.number_error, reader.finite_error, skeleton_error,
+                reader.coord_error):
+        if err is not None:
+            reader.close()
+            raise err
+    return reader.finish(unit, up, fps)
+
+
+def _read_frames(reader: _Pass, lines: Iterator[str], number: int, n_frames: int, tl: int) -> None:
+    """Feed the frame lines after line ``number`` to ``reader`` in chunks of ``reader.chunk``;
+    InputError where their count is not ``n_frames`` (``tl``: the ``Frame Time`` line)."""
+    chunk = reader.chunk
     data: list[tuple[int, str]] = []
     count, last_line, extra_line = 0, tl, None
     for line in lines:
@@ -219,40 +176,47 @@ def open_bvh(
     if data:
         reader.add(data)
     if count < n_frames:
-        raise InputError(src, f"line {last_line if count else tl}",
+        reader.close()
+        raise InputError(reader.src, f"line {last_line if count else tl}",
                          f"truncated: 'Frames: {n_frames}' but only {count} frame lines")
     if count > n_frames:
-        raise InputError(src, f"line {extra_line}", f"'Frames: {n_frames}' but the file has {count} frame lines")
-    for err in (reader.count_error, reader.number_error, reader.finite_error, skeleton_error, reader.coord_error):
-        if err is not None:
-            reader.close()
-            raise err
-    return reader.finish(src, unit, up, fps, chunk)
+        reader.close()
+        raise InputError(reader.src, f"line {extra_line}",
+                         f"'Frames: {n_frames}' but the file has {count} frame lines")
 
 
-class _Pass1:
-    """The one pass over the frames: parse, forward kinematics, spool, source-axes statistics."""
+class _Pass:
+    """The one pass over a BVH file's frames (parse, forward kinematics, spool, per-frame sums and
+    samples in the file's axes), then the :class:`~retarget.readers.normalise.ClipStatistics` of
+    the spooled clip.
 
-    def __init__(self, joints, frame_time, n_channels, match, src):
-        self.joints, self.frame_time, self.n_channels, self.match, self.src = joints, frame_time, n_channels, match, src
+    Args:
+        clip: the hierarchy and frame time (no frames).
+        match: the skeleton's canonical mapping, or None where it failed (then the frames are only
+            checked).
+        src: the file, for messages.
+        chunk: frames per chunk, of the reading and of the passes over the spool.
+    """
+
+    def __init__(self, clip: BvhClip, match: SkeletonMatch | None, src: str, chunk: int):
+        self.clip, self.match, self.src, self.chunk = clip, match, src, chunk
+        self.n_channels = sum(len(j.channels) for j in clip.joints)
         self.count_error = self.number_error = self.finite_error = self.coord_error = None
         self.n = 0
         self.spool: dict[str, SpooledArray] = {}
         self.up_sum = np.zeros(3)
-        self.heights = {"y": SpooledArray(), "z": SpooledArray()}
-        self.first: dict[str, np.ndarray] | None = None
+        self.heights = {"y": SpooledSamples(), "z": SpooledSamples()}
+        self.first_pos: np.ndarray | None = None
+        self.fps = 0.0                                  # the clip's rate, known in finish()
         if match is not None:
-            clip = BvhClip(joints, frame_time, np.zeros((0, n_channels)))
-            seg = tuple(match.mapping)
-            self.segments = tuple(s for s in CANONICAL_SEGMENTS if s in seg)
-            self.idx = [clip.index(match.mapping[s]) for s in self.segments]
-            self.end = _first_end_site(clip, clip.index(match.mapping["head"])) if "head" in match.mapping else None
+            self.segments, self.idx, self.end = segment_joints(clip, match)
 
     def close(self) -> None:
         for s in [*self.spool.values(), *self.heights.values()]:
             s.close()
 
     def add(self, data: list[tuple[int, str]]) -> None:
+        """Take the next frame lines ((line number, text) pairs); the first error of each kind is kept."""
         k0 = self.n
         self.n += len(data)
         if self.count_error is None:
@@ -260,14 +224,15 @@ class _Pass1:
             wrong = [k for k, c in enumerate(counts) if c != self.n_channels]
             if wrong:
                 k = wrong[0]
-                self.count_error = InputError(self.src, f"line {data[k][0]}",
-                                              f"frame {k0 + k} has {counts[k]} values, the hierarchy has {self.n_channels} channels")
+                self.count_error = InputError(
+                    self.src, f"line {data[k][0]}",
+                    f"frame {k0 + k} has {counts[k]} values, the hierarchy has {self.n_channels} channels")
         if self.count_error is not None or self.number_error is not None:
             return
-        values = _fast_values(data, len(data), self.n_channels)
+        values = fast_values(data, len(data), self.n_channels)
         if values is None:
             try:
-                values = _checked_values(data, len(data), self.n_channels, self.src, first_frame=k0)
+                values = checked_values(data, len(data), self.n_channels, self.src, first_frame=k0)
             except InputError as exc:
                 self.number_error = exc
                 return
@@ -276,177 +241,82 @@ class _Pass1:
         finite = np.isfinite(values).all(axis=1)
         if not finite.all():
             k = int(np.flatnonzero(~finite)[0])
-            self.finite_error = InputError(self.src, f"line {data[k][0]}", f"frame {k0 + k} has a non-finite value")
+            self.finite_error = InputError(self.src, f"line {data[k][0]}",
+                                           f"frame {k0 + k} has a non-finite value")
             return
-        if self.match is None or self.coord_error is not None:
-            return
-        clip = BvhClip(self.joints, self.frame_time, values)
-        with np.errstate(invalid="ignore", over="ignore"):
-            pos, rot = forward_kinematics(clip)
-        with np.errstate(invalid="ignore"):
-            bad = ~(np.isfinite(rot).all(axis=(1, 2, 3)) & (np.abs(pos) < MAX_COORDINATE).all(axis=(1, 2)))
-        if bad.any():
-            self.coord_error = InputError(self.src, f"frame {k0 + int(np.flatnonzero(bad)[0])}",
+        if self.match is not None and self.coord_error is None:
+            self._spool_poses(values, k0)
+
+    def _spool_poses(self, values: np.ndarray, k0: int) -> None:
+        """Pose frames k0.. (channel values (M, C)), spool the segments and gather the sums and samples."""
+        pos, rot = forward_kinematics(BvhClip(self.clip.joints, self.clip.frame_time, values))
+        bad = first_corrupt_frame(pos, rot)
+        if bad is not None:
+            self.coord_error = InputError(self.src, f"frame {k0 + bad}",
                                           "joint coordinates out of range (corrupt values?)")
             return
-        n, s = len(data), len(self.idx)
+        n, s = values.shape[0], len(self.idx)
         p = np.asarray(pos[:, self.idx], dtype=float)
-        q = common.normalize_quats(_matrix_quats(rot[:, self.idx].reshape(-1, 3, 3)).reshape(n, s, 4))
+        q = normalize_quats(matrix_quats(rot[:, self.idx].reshape(-1, 3, 3)).reshape(n, s, 4))
         top = None if self.end is None else pos[:, self.end]
         for name, arr in (("pos", p), ("quat", q), ("top", top)):
             if arr is not None:
                 self.spool.setdefault(name, SpooledArray(arr.shape[1:])).append(arr)
-        if self.first is None:
-            self.first = {"pos": p[:2].copy(), "quat": q[:2].copy(), "top": None if top is None else top[:2].copy()}
-        feet = common.foot_points(self.segments, p)
-        foot_pts = np.concatenate(list(feet.values()), axis=1) if feet else p
-        self.up_sum += np.sum(common.body_top(self.segments, p, top) - foot_pts.mean(axis=1), axis=0)
-        for axis, col in self.heights.items():
-            rot_up = common.up_matrix(axis)
-            pr = p @ rot_up.T
-            col.append(_height_per_frame(self.segments, pr, None if top is None else top @ rot_up.T))
+        if self.first_pos is None:
+            self.first_pos = p[:2].copy()
+        self.up_sum += np.sum(top_offsets(self.segments, p, top), axis=0)
+        for axis, heights in self.heights.items():
+            rot_up = up_matrix(axis)
+            top_up = None if top is None else top @ rot_up.T
+            heights.append(frame_heights(self.segments, p @ rot_up.T, top_up))
 
-    def finish(self, src: str, unit, up, fps, chunk: int) -> BvhStream:
-        """The statistics after the pass; the stream."""
-        match, segments, n = self.match, self.segments, self.n
-        spool = self.spool
-        info = {"format": "bvh"}
-        raw_info = {
-            "convention": match.convention, "variant": match.variant, "mapping": dict(match.mapping),
-            "convention_score": round(match.score, 3),
-            "joints": len([j for j in self.joints if not j.end_site]), "frame_time": self.frame_time,
-        }
-        rate = snap_fps(1.0 / self.frame_time)
-        if fps is not None:
-            rate = common.check_fps(fps)
-            raw_info["fps_overridden"] = True
-        info.update({k: list(v) if isinstance(v, list) else v for k, v in raw_info.items()})
-        for name in ("pelvis", "chest"):
-            if name not in segments:
-                self.close()
-                raise InputError(src, None, f"the capture has no {name} segment (required)")
-        has_top = "top" in spool
-        # 1. up axis
-        if up is not None:
-            up_axis, up_guessed = common.parse_up(up), False
-        else:
-            d = self.up_sum / n
-            up_axis, up_guessed = ("y" if d[1] >= d[2] else "z"), True
-        rot = common.up_matrix(up_axis)
-        # 2. unit
-        height_units = spooled_percentile([self.heights[up_axis]], 90)
-        if unit is not None:
-            unit_name, scale = common.parse_unit(unit)
-            unit_guessed = False
-        else:
-            unit_name = common.guess_unit(height_units)
-            scale = common.UNIT_SCALES[unit_name]
-            unit_guessed = True
-        for col in self.heights.values():
-            col.close()
-        # 3. ground, over the spool (the still-foot test looks a window to each side of a frame)
-        window = int(min(max(1.0, round(common.STILL_WINDOW_S * rate)), max(n - 1, 1)))
-        still_low, all_low, seg_low = SpooledArray(), SpooledArray(), SpooledArray()
-        sides = {side: [segments.index(s) for s in names if s in segments] for side, names in common._FEET.items()}
-        sides = {side: idx for side, idx in sides.items() if idx}
-        for a in range(0, n, chunk):
-            b = min(a + chunk, n)
-            lo, hi = max(a - window, 0), min(b + window, n)
-            pos = (spool["pos"].read(lo, hi) @ rot.T) * scale
-            for idx in sides.values():
-                pts = pos[:, idx]
-                low = pts[a - lo:b - lo, :, 2].min(axis=1)
-                still = common.stationary(pts, rate)[a - lo:b - lo]
-                still_low.append(low[still])
-                all_low.append(low)
-            if not sides:
-                seg_low.append(pos[a - lo:b - lo, :, 2].min(axis=1))
-        if still_low.n >= 3:
-            ground, ground_how = spooled_median([still_low]), f"median lowest foot joint over {still_low.n} still foot-frames"
-        elif all_low.n:
-            ground, ground_how = spooled_percentile([all_low], 5), "5th percentile of the lowest foot joint (no still feet)"
-        else:
-            ground, ground_how = spooled_percentile([seg_low], 5), "5th percentile of the lowest segment (no valid feet)"
-        for col in (still_low, all_low, seg_low):
-            col.close()
-        # 4. heading, 5. origin (frame 0: every BVH frame is valid)
-        first = (self.first["pos"] @ rot.T) * scale
-        first[..., 2] -= ground
-        valid0 = np.ones(first.shape[:2], dtype=bool)
-        yaw, heading_how = common.heading_yaw(segments, first, valid0)
-        c, s = np.cos(-yaw), np.sin(-yaw)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        first = first @ rz.T
-        shift = first[0, segments.index("pelvis")].copy()
-        shift[2] = 0.0
-        first -= shift
-        transform = {"rot": rot, "scale": scale, "ground": ground, "yaw": yaw, "rz": rz, "shift": shift}
-        stream = BvhStream(src, rate, segments, n, info, chunk, spool, transform)
-        # 6. chirality; the extent and stature from the final frames
-        chirality_ok, toe_ahead = common._toes_ahead(segments, first)
-        extent = SpooledArray()
-        legs = {side: (SpooledArray(), SpooledArray()) for side in ("left", "right")
-                if all(f"{side}_{x}" in segments for x in ("thigh", "shank", "foot"))}
-        for a in range(0, n, chunk):
-            pos, _, top = stream._final(a, min(a + chunk, n))
-            extent.append(_height_per_frame(segments, pos, top))
-            for side, (thigh, shank) in legs.items():
-                i = [segments.index(f"{side}_{x}") for x in ("thigh", "shank", "foot")]
-                p = pos[:, i]
-                thigh.append(np.linalg.norm(p[:, 0] - p[:, 1], axis=-1))
-                shank.append(np.linalg.norm(p[:, 1] - p[:, 2], axis=-1))
-        extent_m = spooled_percentile([extent], 90)
-        extent.close()
-        leg_lengths = [float(spooled_median([t]) + spooled_median([k])) for t, k in legs.values()]
-        for t, k in legs.values():
-            t.close()
-            k.close()
-        common.record_normalisation(
-            info, unit_name=unit_name, scale=scale, unit_guessed=unit_guessed, up_axis=up_axis,
-            up_guessed=up_guessed,
-            leg_stature=float(np.mean(leg_lengths)) / common.LEG_FRACTION_OF_STATURE if leg_lengths else None,
-            extent_m=extent_m, has_top=has_top, n_frames=int(n), fps=float(rate),
-            invalid_frames={name: 0 for name in segments}, ground_how=ground_how, ground=ground,
-            heading_how=heading_how, yaw=float(yaw), chirality_ok=chirality_ok, toe_ahead=toe_ahead)
+    def finish(self, unit: str | float | None, up: str | None, fps: float | None) -> BvhStream:
+        """The normalised stream (the spool passes to it), its ``info`` filled in."""
+        chunk = self.chunk
+        try:
+            self.fps, raw_info = clip_info(self.match, self.clip, fps)
+            info = reader_info("bvh", raw_info)
+            require_trunk(self.segments, self.src)
+            norm = plan_normalisation(self, unit=unit, up=up)
+        except BaseException:
+            self.close()
+            raise
+        for heights in self.heights.values():
+            heights.close()
+        stream = BvhStream(self.src, self.fps, self.segments, self.n, info, chunk, self.spool, norm)
+        measures = ClipMeasures(self.segments, SpooledSamples)
+        for a in range(0, self.n, chunk):
+            pos, _, top = stream._final(a, min(a + chunk, self.n))
+            measures.add(pos, top, np.ones(pos.shape[:2], dtype=bool))
+        record_normalisation(info, norm, measures, n_frames=int(self.n), fps=float(self.fps),
+                             invalid_frames={name: 0 for name in self.segments})
+        measures.close()
         return stream
 
+    # --- ClipStatistics of the spooled clip (source axes and unit; every frame valid) -----------
 
-def _height_per_frame(segments: tuple[str, ...], pos: np.ndarray, top: np.ndarray | None) -> np.ndarray:
-    """(M,) the body top above the lowest foot joint (or segment) per frame, Z-up (what
-    :func:`retarget.readers.common.measure_height` takes the 90th percentile of)."""
-    feet = common.foot_points(segments, pos)
-    if feet:
-        low = np.min(np.concatenate(list(feet.values()), axis=1)[..., 2], axis=1)
-    else:
-        low = pos[..., 2].min(axis=1)
-    return common.body_top(segments, pos, top)[:, 2] - low
+    def up_direction(self) -> np.ndarray:
+        return self.up_sum / self.n
 
+    def body_height(self, up_axis: str) -> float:
+        return self.heights[up_axis].percentile(90)
 
-def write_looped_bvh(source: str | Path, path: str | Path, times: int) -> Path:
-    """Write a BVH file ``times`` as long as ``source``: its frames played forwards, then backwards,
-    alternately (continuous: the root returns along its path), with the same hierarchy and frame
-    time. The frame lines are copied as text, so every value is the source's. Streamed: the memory
-    is one copy of the source's frame lines; written atomically (temporary file, ``os.replace``).
+    def ground(self, rotation: np.ndarray, scale: float) -> tuple[float, str]:
+        n, chunk = self.n, self.chunk
+        margin = still_window(self.fps, n)           # the still-foot test looks this far to each side
+        ground = GroundSamples(self.segments, self.fps, SpooledSamples)
+        try:
+            for a in range(0, n, chunk):
+                b = min(a + chunk, n)
+                lo, hi = max(a - margin, 0), min(b + margin, n)
+                pos = (self.spool["pos"].read(lo, hi) @ rotation.T) * scale
+                ground.add(pos, np.ones(pos.shape[:2], dtype=bool), slice(a - lo, b - lo))
+            return ground.level()
+        finally:
+            ground.close()
 
-    Args:
-        source: a BVH file (parsed first, so a malformed one raises InputError).
-        path: the output.
-        times: repetitions, >= 1.
-    """
-    from retarget.readers.bvh import read_bvh
-
-    if int(times) < 1:
-        raise ValueError(f"times must be >= 1, got {times}")
-    read_bvh(source)                                  # checks the file
-    lines = list(_lines(source))
-    motion_line = next(i for i, line in enumerate(lines) if "MOTION" in _TOKEN.findall(line))
-    body = [line for line in lines[motion_line + 1:] if line.strip()]
-    frames = body[2:]
-    with AtomicFile(path) as out, out.open("w", encoding="utf-8", newline="\n") as fh:
-        fh.write("\n".join(lines[:motion_line]) + "\nMOTION\n")
-        fh.write(f"Frames: {len(frames) * int(times)}\n{body[1].strip()}\n")
-        forward = "\n".join(frames) + "\n"
-        backward = "\n".join(frames[::-1]) + "\n"
-        for i in range(int(times)):
-            fh.write(forward if i % 2 == 0 else backward)
-    return Path(path)
+    def leading_frames(self, rotation: np.ndarray, scale: float,
+                       ground: float) -> tuple[np.ndarray, np.ndarray]:
+        first = (self.first_pos @ rotation.T) * scale
+        first[..., 2] -= ground
+        return first, np.ones(first.shape[:2], dtype=bool)

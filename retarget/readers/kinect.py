@@ -19,7 +19,7 @@ Reading:
   two of them coincide);
 * the camera tilt is levelled (optional, on by default): the median direction from the feet to
   the spine-shoulder joint is taken as vertical when it is within 15 degrees of the camera's Y axis
-  (a standing person's body axis is vertical to a degree or two; a tilted sensor is not level).
+  (:func:`level_rotation`).
 
 Segments and their frames (built from positions; ``z`` points from the distal to the proximal
 joint, "up the bone"):
@@ -32,8 +32,7 @@ joint, "up the bone"):
   (positive for a forward bend: the person's left when the arm hangs);
 * thigh = Hip, shank = Knee: z up the bone, y the normal of the knee's plane (left);
 * foot = Ankle: z from the Foot joint to the ankle, y the normal of the ankle's plane (left);
-* hand = Wrist: the forearm's frame (Kinect's wrist and hand joints are 4-7 cm apart and jitter by
-  a centimetre or more, so their direction swings by tens of degrees from frame to frame);
+* hand = Wrist: the forearm's frame (the wrist-to-hand direction is not used);
 * toes = Foot: the foot's frame.
 
 Where a hinge is nearly straight (its plane undefined) the segment keeps its twist relative to
@@ -50,7 +49,8 @@ from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError
 from retarget.motion import HumanMotion
-from retarget.readers.common import RawCapture, check_fps, finish_motion, hold_invalid
+from retarget.readers.common import RawCapture, check_fps, hold_invalid
+from retarget.readers.normalise import finish_motion
 
 KINECT_JOINTS: tuple[str, ...] = (
     "SpineBase", "SpineMid", "Neck", "Head",
@@ -61,6 +61,7 @@ KINECT_JOINTS: tuple[str, ...] = (
     "SpineShoulder", "HandTipLeft", "ThumbLeft", "HandTipRight", "ThumbRight",
 )
 _J = {name: i for i, name in enumerate(KINECT_JOINTS)}
+_SIDES = (("left", "Left"), ("right", "Right"))
 
 #: Canonical segment -> the Kinect joint at its proximal end.
 SEGMENT_JOINTS: dict[str, str] = {
@@ -70,7 +71,8 @@ SEGMENT_JOINTS: dict[str, str] = {
     "right_clavicle": "SpineShoulder", "right_upper_arm": "ShoulderRight", "right_forearm": "ElbowRight",
     "right_hand": "WristRight",
     "left_thigh": "HipLeft", "left_shank": "KneeLeft", "left_foot": "AnkleLeft", "left_toes": "FootLeft",
-    "right_thigh": "HipRight", "right_shank": "KneeRight", "right_foot": "AnkleRight", "right_toes": "FootRight",
+    "right_thigh": "HipRight", "right_shank": "KneeRight", "right_foot": "AnkleRight",
+    "right_toes": "FootRight",
 }
 
 #: Joints each segment's position and orientation are built from (its validity needs all of them).
@@ -79,14 +81,11 @@ SEGMENT_DEPENDS: dict[str, tuple[str, ...]] = {
     "chest": ("SpineMid", "SpineShoulder", "ShoulderLeft", "ShoulderRight"),
     "neck": ("Neck", "Head"),
     "head": ("Neck", "Head"),
-    **{f"{s}_clavicle": ("SpineShoulder", f"Shoulder{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_upper_arm": (f"Shoulder{S}", f"Elbow{S}", f"Wrist{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_forearm": (f"Shoulder{S}", f"Elbow{S}", f"Wrist{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_hand": (f"Shoulder{S}", f"Elbow{S}", f"Wrist{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_thigh": (f"Hip{S}", f"Knee{S}", f"Ankle{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_shank": (f"Hip{S}", f"Knee{S}", f"Ankle{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_foot": (f"Knee{S}", f"Ankle{S}", f"Foot{S}") for s, S in (("left", "Left"), ("right", "Right"))},
-    **{f"{s}_toes": (f"Knee{S}", f"Ankle{S}", f"Foot{S}") for s, S in (("left", "Left"), ("right", "Right"))},
+    **{f"{s}_clavicle": ("SpineShoulder", f"Shoulder{S}") for s, S in _SIDES},
+    **{f"{s}_{part}": (f"Shoulder{S}", f"Elbow{S}", f"Wrist{S}")
+       for part in ("upper_arm", "forearm", "hand") for s, S in _SIDES},
+    **{f"{s}_{part}": (f"Hip{S}", f"Knee{S}", f"Ankle{S}") for part in ("thigh", "shank") for s, S in _SIDES},
+    **{f"{s}_{part}": (f"Knee{S}", f"Ankle{S}", f"Foot{S}") for part in ("foot", "toes") for s, S in _SIDES},
 }
 
 TICKS_PER_SECOND = 1e7
@@ -137,7 +136,8 @@ def parse_kinect_csv(text: str, path: str | Path | None = None) -> tuple[np.ndar
             fields.pop()
         if len(fields) != _N_VALUES:
             raise InputError(path, f"line {number}",
-                             f"{len(fields)} values, a Kinect v2 row has {_N_VALUES} (timestamp + 25 x (x, y, z, state))")
+                             f"{len(fields)} values, a Kinect v2 row has {_N_VALUES} "
+                             "(timestamp + 25 x (x, y, z, state))")
         rows.append(fields)
         line_numbers.append(number)
     if not rows:
@@ -150,7 +150,8 @@ def parse_kinect_csv(text: str, path: str | Path | None = None) -> tuple[np.ndar
                 try:
                     float(f)
                 except ValueError:
-                    raise InputError(path, f"line {number}", f"field {c + 1}: {f[:30]!r} is not a number") from None
+                    raise InputError(path, f"line {number}",
+                                     f"field {c + 1}: {f[:30]!r} is not a number") from None
         raise InputError(path, None, "malformed number") from None
     finite = np.isfinite(values).all(axis=1)
     if not finite.all():
@@ -161,7 +162,8 @@ def parse_kinect_csv(text: str, path: str | Path | None = None) -> tuple[np.ndar
     far = np.abs(joints[..., :3]).max(axis=(1, 2)) > MAX_COORDINATE_M
     if far.any():
         k = int(np.flatnonzero(far)[0])
-        raise InputError(path, f"line {line_numbers[k]}", f"a joint coordinate exceeds {MAX_COORDINATE_M:g} m")
+        raise InputError(path, f"line {line_numbers[k]}",
+                         f"a joint coordinate exceeds {MAX_COORDINATE_M:g} m")
     states = joints[..., 3]
     bad = ~np.isin(states, (0.0, 1.0, 2.0))
     if bad.any():
@@ -283,8 +285,9 @@ def segment_frames(p: np.ndarray) -> dict[str, np.ndarray]:
     out["chest"] = frames_from_yz(j("ShoulderLeft") - j("ShoulderRight"), j("SpineShoulder") - j("SpineMid"))
     out["neck"] = frames_from_zy(j("Head") - j("Neck"), out["chest"][:, :, 1])
     out["head"] = out["neck"]
-    for side, S in (("left", "Left"), ("right", "Right")):
-        out[f"{side}_clavicle"] = frames_from_zy(j("SpineShoulder") - j(f"Shoulder{S}"), out["chest"][:, :, 2])
+    for side, S in _SIDES:
+        out[f"{side}_clavicle"] = frames_from_zy(j("SpineShoulder") - j(f"Shoulder{S}"),
+                                                 out["chest"][:, :, 2])
         d1 = _unit(j(f"Elbow{S}") - j(f"Shoulder{S}"))
         d2 = _unit(j(f"Wrist{S}") - j(f"Elbow{S}"))
         elbow = np.cross(d2, d1)
@@ -357,7 +360,8 @@ def motion_from_kinect(
     for required in ("pelvis", "chest"):
         if required not in segments:
             lost = sorted(set(SEGMENT_DEPENDS[required]) & set(never))
-            raise InputError(source, None, f"joints {', '.join(lost)} are never tracked: no {required} segment")
+            raise InputError(source, None,
+                             f"joints {', '.join(lost)} are never tracked: no {required} segment")
     p = hold_invalid(positions, joint_valid)
     info: dict = {"convention": "kinect_v2", "mapping": {s: SEGMENT_JOINTS[s] for s in segments},
                   "timing": _timing(ticks)}

@@ -39,7 +39,8 @@ from scipy.spatial.transform import Rotation
 
 from retarget.errors import InputError
 from retarget.motion import HumanMotion
-from retarget.readers.common import RawCapture, check_fps, finish_motion
+from retarget.readers.common import RawCapture, check_fps
+from retarget.readers.normalise import finish_motion
 from retarget.skeletons import resolve_skeleton
 
 
@@ -49,6 +50,8 @@ def _local(tag: str) -> str:
 
 
 def _floats(text: str | None, count: int, path: str, where: str, what: str) -> np.ndarray:
+    """(count,) the finite numbers of an element's text; InputError (at ``where``, about ``what``)
+    for another count, a bad or a non-finite number."""
     parts = (text or "").split()
     if len(parts) != count:
         raise InputError(path, where, f"{what} has {len(parts)} values, expected {count}")
@@ -63,6 +66,7 @@ def _floats(text: str | None, count: int, path: str, where: str, what: str) -> n
 
 
 def _is_float(text: str) -> bool:
+    """True if ``float(text)`` works."""
     try:
         float(text)
     except ValueError:
@@ -78,100 +82,124 @@ def parse_mvnx(path: str | Path) -> dict:
         or not a number; ``frame_rate_text`` holds it as written), ``positions`` (N, S, 3)
         metres, ``orientations`` (N, S, 4) quaternions **x, y, z, w** (converted from Xsens's
         w, x, y, z), ``frame_index`` (N,) the frames' ``index`` attributes, ``skipped`` (dict type ->
-        count), ``points`` (label -> {point: (3,) segment-frame position}), ``version``.
+        count), ``points`` (label -> {point: (3,) segment-frame position}), ``version``,
+        ``sensors`` (the sensor labels), ``configuration`` (the subject's, or None).
 
     Raises:
         InputError: malformed XML (with its line), wrong value counts, no segments or no normal frames.
     """
     src = str(path)
-    labels: list[str] = []
-    points: dict[str, dict[str, np.ndarray]] = {}
-    fps: float | None = None
-    rate_text: str | None = None
-    version = None
-    positions: list[np.ndarray] = []
-    orientations: list[np.ndarray] = []
-    frame_index: list[int] = []
-    skipped: dict[str, int] = {}
-    sensors: list[str] = []
-    configuration = None
-    current_segment: str | None = None
-    current_point: str | None = None
+    content = _MvnxContent(src)
     try:
         for event, elem in ET.iterparse(src, events=("start", "end")):
-            tag = _local(elem.tag)
             if event == "start":
-                if tag == "mvnx":
-                    version = elem.get("version")
-                elif tag == "subject":
-                    configuration = elem.get("configuration")
-                    rate_text = elem.get("frameRate")
-                    try:
-                        fps = None if rate_text is None else float(rate_text)
-                    except ValueError:
-                        fps = None
-                elif tag == "segment":
-                    current_segment = elem.get("label")
-                    if current_segment is None:
-                        raise InputError(src, None, f"segment {len(labels) + 1} has no label")
-                    labels.append(current_segment)
-                    points[current_segment] = {}
-                elif tag == "point":
-                    current_point = elem.get("label")
-                elif tag == "sensor" and elem.get("label"):
-                    sensors.append(elem.get("label", ""))
-                continue
-            # end events
-            if tag == "pos_b" and current_segment is not None and current_point is not None:
-                try:
-                    points[current_segment][current_point] = _floats(
-                        elem.text, 3, src, f"segment {current_segment}", f"point {current_point}")
-                except InputError:
-                    pass  # points only help measure height
-            elif tag == "segment":
-                current_segment = None
-            elif tag == "frame":
-                kind = elem.get("type", "normal")
-                if kind != "normal":
-                    skipped[kind] = skipped.get(kind, 0) + 1
-                else:
-                    k = len(positions)
-                    where = f"frame {elem.get('index', k)}"
-                    s = len(labels)
-                    if s == 0:
-                        raise InputError(src, where, "frames before any segment definition")
-                    pos = ori = None
-                    for child in elem:
-                        name = _local(child.tag)
-                        if name == "position":
-                            pos = _floats(child.text, 3 * s, src, where, "position")
-                        elif name == "orientation":
-                            ori = _floats(child.text, 4 * s, src, where, "orientation")
-                    if pos is None or ori is None:
-                        raise InputError(src, where, "frame lacks its position or orientation")
-                    wxyz = ori.reshape(s, 4)
-                    positions.append(pos.reshape(s, 3))
-                    orientations.append(wxyz[:, [1, 2, 3, 0]])
-                    try:
-                        frame_index.append(int(elem.get("index", k)))
-                    except ValueError:
-                        frame_index.append(k)
-                elem.clear()
+                content.start(_local(elem.tag), elem)
+            else:
+                content.end(_local(elem.tag), elem)
     except ET.ParseError as exc:
         line = exc.position[0] if getattr(exc, "position", None) else None
         msg = str(exc).split(":")[0]
         raise InputError(src, f"line {line}" if line else None, f"malformed XML ({msg})") from None
     except OSError as exc:
         raise InputError(src, None, f"cannot read: {exc.strerror or exc}") from None
-    if not labels:
-        raise InputError(src, None, "no segments: not an MVNX file?")
-    if not positions:
-        raise InputError(src, None, "no frames of type 'normal' (zero frames)")
-    return {
-        "labels": labels, "fps": fps, "positions": np.stack(positions), "orientations": np.stack(orientations),
-        "frame_index": np.array(frame_index), "skipped": skipped, "points": points, "version": version,
-        "sensors": sensors, "configuration": configuration, "frame_rate_text": rate_text,
-    }
+    return content.result()
+
+
+class _MvnxContent:
+    """What :func:`parse_mvnx` gathers from an MVNX file, element by element."""
+
+    def __init__(self, src: str):
+        self.src = src
+        self.labels: list[str] = []
+        self.points: dict[str, dict[str, np.ndarray]] = {}
+        self.fps: float | None = None
+        self.rate_text: str | None = None
+        self.version: str | None = None
+        self.positions: list[np.ndarray] = []
+        self.orientations: list[np.ndarray] = []
+        self.frame_index: list[int] = []
+        self.skipped: dict[str, int] = {}
+        self.sensors: list[str] = []
+        self.configuration: str | None = None
+        self.segment: str | None = None         # the segment element being read
+        self.point: str | None = None           # the point element being read
+
+    def start(self, tag: str, elem: ET.Element) -> None:
+        """An element opens (its attributes are known, not its content)."""
+        if tag == "mvnx":
+            self.version = elem.get("version")
+        elif tag == "subject":
+            self.configuration = elem.get("configuration")
+            self.rate_text = elem.get("frameRate")
+            try:
+                self.fps = None if self.rate_text is None else float(self.rate_text)
+            except ValueError:
+                self.fps = None
+        elif tag == "segment":
+            self.segment = elem.get("label")
+            if self.segment is None:
+                raise InputError(self.src, None, f"segment {len(self.labels) + 1} has no label")
+            self.labels.append(self.segment)
+            self.points[self.segment] = {}
+        elif tag == "point":
+            self.point = elem.get("label")
+        elif tag == "sensor" and elem.get("label"):
+            self.sensors.append(elem.get("label", ""))
+
+    def end(self, tag: str, elem: ET.Element) -> None:
+        """An element closes (its content is read)."""
+        if tag == "pos_b" and self.segment is not None and self.point is not None:
+            try:
+                self.points[self.segment][self.point] = _floats(
+                    elem.text, 3, self.src, f"segment {self.segment}", f"point {self.point}")
+            except InputError:
+                pass  # points only help measure height
+        elif tag == "segment":
+            self.segment = None
+        elif tag == "frame":
+            kind = elem.get("type", "normal")
+            if kind != "normal":
+                self.skipped[kind] = self.skipped.get(kind, 0) + 1
+            else:
+                self._frame(elem)
+            elem.clear()
+
+    def _frame(self, elem: ET.Element) -> None:
+        """A ``normal`` frame: S positions and S orientations (w, x, y, z in the file)."""
+        k = len(self.positions)
+        where = f"frame {elem.get('index', k)}"
+        s = len(self.labels)
+        if s == 0:
+            raise InputError(self.src, where, "frames before any segment definition")
+        pos = ori = None
+        for child in elem:
+            name = _local(child.tag)
+            if name == "position":
+                pos = _floats(child.text, 3 * s, self.src, where, "position")
+            elif name == "orientation":
+                ori = _floats(child.text, 4 * s, self.src, where, "orientation")
+        if pos is None or ori is None:
+            raise InputError(self.src, where, "frame lacks its position or orientation")
+        wxyz = ori.reshape(s, 4)
+        self.positions.append(pos.reshape(s, 3))
+        self.orientations.append(wxyz[:, [1, 2, 3, 0]])
+        try:
+            self.frame_index.append(int(elem.get("index", k)))
+        except ValueError:
+            self.frame_index.append(k)
+
+    def result(self) -> dict:
+        """The dict :func:`parse_mvnx` returns; InputError without segments or normal frames."""
+        if not self.labels:
+            raise InputError(self.src, None, "no segments: not an MVNX file?")
+        if not self.positions:
+            raise InputError(self.src, None, "no frames of type 'normal' (zero frames)")
+        return {
+            "labels": self.labels, "fps": self.fps, "positions": np.stack(self.positions),
+            "orientations": np.stack(self.orientations), "frame_index": np.array(self.frame_index),
+            "skipped": self.skipped, "points": self.points, "version": self.version, "sensors": self.sensors,
+            "configuration": self.configuration, "frame_rate_text": self.rate_text,
+        }
 
 
 def load_mvnx(
@@ -198,7 +226,8 @@ def load_mvnx(
     norms = np.linalg.norm(quat, axis=-1)
     if (norms < 1e-6).any():
         k, j = np.argwhere(norms < 1e-6)[0]
-        raise InputError(src, f"frame {data['frame_index'][k]}", f"zero orientation quaternion for {segments[j]}")
+        raise InputError(src, f"frame {data['frame_index'][k]}",
+                         f"zero orientation quaternion for {segments[j]}")
     head_top = None
     head_label = match.mapping.get("head")
     top_point = data["points"].get(head_label or "", {}).get("pTopOfHead")
@@ -240,7 +269,8 @@ def _unmeasured_legs(segments: tuple[str, ...], mapping: Mapping[str, str], sens
     have = set(sensors)
     out = []
     for side in ("left", "right"):
-        legs = [f"{side}_{part}" for part in ("thigh", "shank", "foot", "toes") if f"{side}_{part}" in segments]
+        legs = [f"{side}_{part}" for part in ("thigh", "shank", "foot", "toes")
+                if f"{side}_{part}" in segments]
         if legs and not any(mapping[s] in have for s in legs):
             out.extend(legs)
     return out

@@ -65,7 +65,8 @@ import numpy as np
 from retarget.errors import InputError
 from retarget.files import atomic_write_bytes, atomic_write_text
 from retarget.motion import CANONICAL_SEGMENTS, HumanMotion
-from retarget.readers.common import RawCapture, check_fps, finish_motion
+from retarget.readers.common import RawCapture, check_fps
+from retarget.readers.normalise import finish_motion
 
 CSV_HEADER = "frame,time,segment,px,py,pz,qx,qy,qz,qw,valid"
 _COLUMNS = CSV_HEADER.split(",")
@@ -128,7 +129,8 @@ def parse_segments_csv(text: str, path: str | Path | None = None) -> dict:
             valid, duplicate rows, inconsistent times (the message names the line).
     """
     lines = text.splitlines()
-    numbered = [(i, line) for i, line in enumerate(lines, start=1) if line.strip() and not line.lstrip().startswith("#")]
+    numbered = [(i, line) for i, line in enumerate(lines, start=1)
+                if line.strip() and not line.lstrip().startswith("#")]
     if not numbered or not is_segments_csv(numbered[0][1]):
         where = f"line {numbered[0][0]}" if numbered else None
         raise InputError(path, where, f"expected the header {CSV_HEADER!r}")
@@ -144,7 +146,8 @@ def parse_segments_csv(text: str, path: str | Path | None = None) -> dict:
     for r, (number, line) in enumerate(rows):
         fields = [f.strip() for f in line.split(",")]
         if len(fields) != len(_COLUMNS):
-            raise InputError(path, f"line {number}", f"{len(fields)} fields, expected {len(_COLUMNS)} ({CSV_HEADER})")
+            raise InputError(path, f"line {number}",
+                             f"{len(fields)} fields, expected {len(_COLUMNS)} ({CSV_HEADER})")
         frame, time, segment, *pose, flag = fields
         if not frame.isdigit() or len(frame) > 9:
             raise InputError(path, f"line {number}", f"frame {frame[:20]!r} is not a non-negative integer")
@@ -167,6 +170,15 @@ def parse_segments_csv(text: str, path: str | Path | None = None) -> dict:
                 raise InputError(path, f"line {number}", "a valid row needs finite px..qw")
             if np.linalg.norm(values[r, 3:]) < 1e-9:
                 raise InputError(path, f"line {number}", "zero quaternion")
+    return _frame_grid(rows, frames, seg_index, times, values, valid, path)
+
+
+def _frame_grid(rows: list[tuple[int, str]], frames: np.ndarray, seg_index: np.ndarray, times: np.ndarray,
+                values: np.ndarray, valid: np.ndarray, path: str | Path | None) -> dict:
+    """The rows (R of them: their frame, segment index in ``CANONICAL_SEGMENTS``, time (s, NaN where
+    empty), px..qw (R, 7) and valid flag) placed in a frame x segment grid: the dict
+    :func:`parse_segments_csv` returns. InputError for a repeated (frame, segment) pair or a frame
+    with two times (``rows``: the (line number, text) pairs, for the message)."""
     present = sorted(set(seg_index.tolist()))
     col = {g: i for i, g in enumerate(present)}
     n = int(frames.max()) + 1
@@ -179,7 +191,8 @@ def parse_segments_csv(text: str, path: str | Path | None = None) -> dict:
     for r, (number, _) in enumerate(rows):
         k, j = int(frames[r]), col[int(seg_index[r])]
         if seen[k, j]:
-            raise InputError(path, f"line {number}", f"second row for frame {k}, segment {CANONICAL_SEGMENTS[seg_index[r]]}")
+            raise InputError(path, f"line {number}",
+                             f"second row for frame {k}, segment {CANONICAL_SEGMENTS[seg_index[r]]}")
         seen[k, j] = True
         positions[k, j] = values[r, :3]
         orientations[k, j] = values[r, 3:]
@@ -187,13 +200,15 @@ def parse_segments_csv(text: str, path: str | Path | None = None) -> dict:
         t = times[r]
         if not math.isnan(t):
             if not math.isnan(frame_time[k]) and abs(frame_time[k] - t) > 1e-9 * max(1.0, abs(t)):
-                raise InputError(path, f"line {number}", f"frame {k} has two times ({frame_time[k]!r} and {t!r})")
+                raise InputError(path, f"line {number}",
+                                 f"frame {k} has two times ({frame_time[k]!r} and {t!r})")
             frame_time[k] = t
     return {"segments": tuple(CANONICAL_SEGMENTS[g] for g in present), "positions": positions,
             "orientations": orientations, "valid": valid_out, "times": frame_time}
 
 
 def _number(text: str, path, line: int, what: str) -> float:
+    """``float(text)``; InputError naming the line and the field ``what`` if it is not a number."""
     try:
         return float(text)
     except ValueError:
@@ -216,7 +231,8 @@ def rate_from_times(times: np.ndarray, path, fps: float | None) -> tuple[float, 
         raise InputError(path, f"frame {k}", "time does not increase")
     med = float(np.median(step))
     irregular = int(np.sum(np.abs(step - med) > 0.25 * med))
-    return 1.0 / med, {"timing": {"median_interval_ms": round(1000 * med, 3), "irregular_intervals": irregular}}
+    timing = {"median_interval_ms": round(1000 * med, 3), "irregular_intervals": irregular}
+    return 1.0 / med, {"timing": timing}
 
 
 def _fill(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -233,6 +249,9 @@ def _fill(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 
 def _motion(data: dict, path: str, fmt: str, unit, up) -> HumanMotion:
+    """Parsed segment data (``segments``, ``positions``, ``orientations``, ``valid`` and ``rate``:
+    (fps, facts)) as a normalised HumanMotion: unusable samples held, segments without any
+    usable sample dropped."""
     segments = tuple(data["segments"])
     valid = np.asarray(data["valid"], dtype=bool)
     positions = np.asarray(data["positions"], dtype=float)
@@ -292,12 +311,14 @@ def load_segments_npz(
         with np.load(src, allow_pickle=False) as npz:
             missing = [k for k in NPZ_KEYS if k not in npz.files]
             if missing:
-                raise InputError(src, None, f"missing arrays {', '.join(missing)} (need {', '.join(NPZ_KEYS)})")
+                raise InputError(src, None,
+                                 f"missing arrays {', '.join(missing)} (need {', '.join(NPZ_KEYS)})")
             arrays = {k: npz[k] for k in NPZ_KEYS}
     except InputError:
         raise
     except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile, zlib.error) as exc:
-        raise InputError(src, None, f"not a readable NPZ file ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        first_line = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError(src, None, f"not a readable NPZ file ({type(exc).__name__}: {first_line})") from None
     seg = arrays["segments"]
     if seg.ndim != 1 or seg.dtype.kind not in "US":
         raise InputError(src, None, f"segments must be a 1-D array of strings, got {seg.dtype} {seg.shape}")
