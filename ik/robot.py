@@ -129,7 +129,7 @@ def load_profile(path: str | Path, urdf: str | Path | None = None) -> RobotProfi
 
 
 #: balance options a profile may set (``balance:`` section), with their types
-BALANCE_KEYS = {"twist_radius": float}
+BALANCE_KEYS = {"twist_radius": float, "cop_margin": float}
 
 
 def _balance_section(raw, path: Path) -> dict:

@@ -15,8 +15,19 @@ joint_velocities (N, J)  rad/s
 com            (N, 3)    centre of mass, world, m
 zmp            (N, 2)    multibody ZMP on the ground, world, m
 support_polygon (K, 2)   support polygon vertices (counter-clockwise), world, m
+contact_wrenches (N, S, 6) per sole (S = 2: left, right) the ground's wrench on it: force (N) then
+                         moment (N m) at the sole frame's origin, in the sole frame (z up, x forward)
+joint_torques  (N, J)    joint torques of the motion with those wrenches, N m (inverse dynamics)
 metadata       ()        JSON text: source, tool version, options, summary figures
+format_version ()        2 (files of version 1 have no contact_wrenches and joint_torques)
 ============== ========= =====================================================================
+
+The velocities, accelerations, ZMP, wrenches and torques of frame k come from central differences
+of the configurations (one-sided at the ends): v_k = (q_{k+1} - q_{k-1}) / 2dt,
+a_k = (q_{k+1} - 2 q_k + q_{k-1}) / dt^2 (on the configuration manifold). The wrenches are the
+split of the ground wrench between the soles that keeps each sole's centre of pressure inside it
+and needs the least torque (:mod:`ik.contact_wrenches`); controllers can use wrenches and torques
+as feed-forward.
 
 CSV: one row per frame, header ``time,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,
 <joint names...>,<joint names with _vel...>,com_x,com_y,com_z,zmp_x,zmp_y``; the lines before the
@@ -40,7 +51,7 @@ import numpy as np
 from retarget.errors import InputError
 from retarget.files import AtomicFile, SpooledArray, atomic_write_bytes, json_default
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 @dataclass
@@ -58,6 +69,8 @@ class Trajectory:
     zmp: np.ndarray
     support_polygon: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
+    contact_wrenches: np.ndarray | None = None
+    joint_torques: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -77,7 +90,7 @@ class Trajectory:
         path = Path(path)
         fmt = format or ("csv" if path.suffix.lower() == ".csv" else "npz")
         if fmt == "npz":
-            frames = {name: getattr(self, name) for name in FRAME_ARRAYS}
+            frames = {name: getattr(self, name) for name in FRAME_ARRAYS if getattr(self, name) is not None}
             _write_npz(path, _npz_entries(self.fps, self.robot, self.joint_names, frames, self.support_polygon,
                                           self.metadata), self.n_frames)
             return path
@@ -110,8 +123,10 @@ def _npz_entries(fps: float, robot: str, joint_names: list[str], frames: dict[st
     """The entries of a trajectory NPZ, in the file's order; ``frames``: the per-frame arrays
     (:data:`FRAME_ARRAYS`), each an array or a :class:`retarget.files.SpooledArray`."""
     entries: dict[str, Any] = {"fps": np.float64(fps), "robot": np.str_(robot), "joint_names": np.array(joint_names)}
-    entries.update({name: frames[name] for name in FRAME_ARRAYS})
-    entries.update({"support_polygon": np.asarray(support_polygon),
+    entries.update({name: frames[name] for name in FRAME_ARRAYS[:6]})
+    entries["support_polygon"] = np.asarray(support_polygon)
+    entries.update({name: frames[name] for name in FRAME_ARRAYS[6:] if name in frames})
+    entries.update({
                     "metadata": np.str_(json.dumps(metadata, default=json_default)),
                     "format_version": np.int64(FORMAT_VERSION)})
     return entries
@@ -135,8 +150,19 @@ def _write_npz(path: Path, entries: dict[str, Any], n_frames: int) -> None:
                     np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
 
 
-#: The per-frame arrays of a trajectory NPZ, with their row shapes (J: the joints).
-FRAME_ARRAYS = ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp")
+#: The per-frame arrays of a trajectory NPZ (:func:`frame_shapes` gives their row shapes).
+FRAME_ARRAYS = ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp",
+                "contact_wrenches", "joint_torques")
+
+#: Soles a trajectory's contact wrenches are given for, in order.
+SOLES = ("left", "right")
+
+
+def frame_shapes(n_joints: int) -> dict[str, tuple[int, ...]]:
+    """The row shape of each per-frame array for J = ``n_joints`` joints."""
+    return {"base_position": (3,), "base_orientation": (4,), "joint_positions": (n_joints,),
+            "joint_velocities": (n_joints,), "com": (3,), "zmp": (2,), "contact_wrenches": (len(SOLES), 6),
+            "joint_torques": (n_joints,)}
 
 
 class TrajectoryWriter:
@@ -156,14 +182,12 @@ class TrajectoryWriter:
     def __init__(self, path: str | Path, fps: float, robot: str, joint_names: list[str]):
         self.path = Path(path)
         self.fps, self.robot, self.joint_names = float(fps), str(robot), list(joint_names)
-        j = len(self.joint_names)
-        widths = {"base_position": 3, "base_orientation": 4, "joint_positions": j, "joint_velocities": j,
-                  "com": 3, "zmp": 2}
-        self.spools = {name: SpooledArray((widths[name],), folder=self.path.parent if self.path.parent.exists() else None)
-                       for name in FRAME_ARRAYS}
+        folder = self.path.parent if self.path.parent.exists() else None
+        self.spools = {name: SpooledArray(shape, folder=folder)
+                       for name, shape in frame_shapes(len(self.joint_names)).items()}
 
     def append(self, name: str, rows: np.ndarray) -> None:
-        """Append frames (M, width) of the per-frame array ``name``."""
+        """Append frames (M, *row shape) of the per-frame array ``name``."""
         self.spools[name].append(rows)
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
@@ -212,7 +236,9 @@ def load_trajectory(path: str | Path) -> Trajectory:
                 fps=float(z["fps"]), robot=str(z["robot"]), joint_names=[str(n) for n in z["joint_names"]],
                 base_position=z["base_position"], base_orientation=z["base_orientation"],
                 joint_positions=z["joint_positions"], joint_velocities=z["joint_velocities"], com=z["com"],
-                zmp=z["zmp"], support_polygon=z["support_polygon"], metadata=json.loads(str(z["metadata"])))
+                zmp=z["zmp"], support_polygon=z["support_polygon"], metadata=json.loads(str(z["metadata"])),
+                contact_wrenches=z["contact_wrenches"] if "contact_wrenches" in z.files else None,
+                joint_torques=z["joint_torques"] if "joint_torques" in z.files else None)
     except InputError:
         raise
     except Exception as exc:  # zipfile/numpy raise many types on a damaged file
@@ -255,5 +281,9 @@ def _check(traj: Trajectory, path: Path) -> None:
     for key, shape in shapes.items():
         if getattr(traj, key).shape != shape:
             raise InputError(path, None, f"{key} has shape {getattr(traj, key).shape}, expected {shape}")
+    for key, shape in (("contact_wrenches", (n, len(SOLES), 6)), ("joint_torques", (n, j))):
+        value = getattr(traj, key)
+        if value is not None and value.shape != shape:
+            raise InputError(path, None, f"{key} has shape {value.shape}, expected {shape}")
     if len(traj.joint_names) != j or traj.fps <= 0:
         raise InputError(path, None, "joint names or fps inconsistent with the data")

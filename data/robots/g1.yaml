@@ -66,3 +66,8 @@ landmarks:
   right_hip: right_hip_roll_joint
   right_knee: right_knee_joint
   right_ankle: right_ankle_pitch_joint
+
+# Balance options for this robot. cop_margin: the distance (m) each sole's centre of pressure keeps
+# from the sole's edges (its soles are 50 mm wide).
+balance:
+  cop_margin: 0.005

@@ -84,3 +84,4 @@ physics:
 # soles are first assumed to resist a twist (vertical moment) by their own friction; see BalanceOptions.
 balance:
   twist_radius: 0.01
+  cop_margin: 0.01

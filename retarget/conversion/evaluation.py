@@ -3,7 +3,8 @@
 Per evaluation chunk of frames [a, b): finite-difference velocities and accelerations, the
 multibody ZMP and the CoM (:func:`ik.dynamics.trajectory_dynamics`, one pass) with one frame of
 context on each side, so they equal the whole-trajectory ones (central differences; one-sided at
-the trajectory's ends); the fidelity landmarks and the sole frames from one batched forward
+the trajectory's ends); the contact wrench of each sole and the joint torques of that motion
+(:mod:`ik.contact_wrenches`); the fidelity landmarks and the sole frames from one batched forward
 kinematics (:func:`retarget.fidelity.joint_placements`; Pinocchio frame by frame for models it
 does not cover). The arrays go to a sink, the figures to a :class:`SummaryBuilder`.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ik.contact_wrenches import splitter_for
 from ik.dynamics import trajectory_dynamics
 from ik.robot import Robot
 from retarget import fidelity
@@ -80,12 +82,13 @@ class TrajectoryEvaluation:
         model = robot.model
         self.landmark_ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
         self.soles = list(robot.sole_frame_ids.values())
+        self.splitter = splitter_for(robot)
         self.builder: SummaryBuilder | None = None
 
     def start(self, q0: np.ndarray, polygon: np.ndarray) -> None:
         """The first configuration (nq,) and the support polygon (K, 2), world, m."""
         self.polygon = polygon
-        self.builder = SummaryBuilder(self.robot, self.fps, polygon, q0, self.errors)
+        self.builder = SummaryBuilder(self.robot, self.fps, polygon, q0, self.errors, self.splitter)
 
     @property
     def next_frame(self) -> int:
@@ -110,13 +113,14 @@ class TrajectoryEvaluation:
 
     def _chunk(self, a: int, b: int, configurations: np.ndarray, lo: int, buffer: ClipBuffer) -> None:
         robot = self.robot
-        v, _, zmp, com = trajectory_dynamics(robot.model, configurations, self.fps)
+        v, acc, zmp, com = trajectory_dynamics(robot.model, configurations, self.fps)
         inner = configurations[a - lo:b - lo]
         zmp, com = zmp[a - lo:b - lo], com[a - lo:b - lo]
         joint_velocities = v[a - lo:b - lo][:, robot.idx_v]
+        wrenches, torques, levels = self.splitter.split_trajectory(inner, v[a - lo:b - lo], acc[a - lo:b - lo])
         for name, rows in (("base_position", inner[:, :3]), ("base_orientation", inner[:, 3:7]),
                            ("joint_positions", inner[:, robot.idx_q]), ("joint_velocities", joint_velocities),
-                           ("com", com), ("zmp", zmp)):
+                           ("com", com), ("zmp", zmp), ("contact_wrenches", wrenches), ("joint_torques", torques)):
             self.sink.append(name, rows)
         points, rotations, positions = landmarks_and_soles(robot.model, inner, self.landmark_ids, self.soles)
         c_lo, c_hi = max(a, self.n_lead), min(b, self.n_lead + self.n_clip)
@@ -128,3 +132,4 @@ class TrajectoryEvaluation:
             errors = fidelity.errors(human, points)
         self.builder.add(zmp, inner[:, robot.idx_q], joint_velocities,
                          sole_drift(self.builder.sole_start, rotations, positions), errors)
+        self.builder.add_contacts(wrenches, torques, levels)

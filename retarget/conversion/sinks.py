@@ -11,7 +11,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from retarget.trajectory import FRAME_ARRAYS, Trajectory
+from retarget.trajectory import FRAME_ARRAYS, Trajectory, frame_shapes
 
 __all__ = ["MemorySink", "TrajectorySink"]
 
@@ -36,10 +36,7 @@ class MemorySink:
 
     def __init__(self, fps: float, robot: str, joint_names: list[str], n_frames: int):
         self.fps, self.robot, self.joint_names = fps, robot, list(joint_names)
-        j = len(self.joint_names)
-        widths = {"base_position": 3, "base_orientation": 4, "joint_positions": j, "joint_velocities": j,
-                  "com": 3, "zmp": 2}
-        self.arrays = {name: np.empty((n_frames, widths[name])) for name in FRAME_ARRAYS}
+        self.arrays = {name: np.empty((n_frames, *shape)) for name, shape in frame_shapes(len(self.joint_names)).items()}
         self.filled = dict.fromkeys(FRAME_ARRAYS, 0)
 
     def append(self, name: str, rows: np.ndarray) -> None:

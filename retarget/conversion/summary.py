@@ -17,11 +17,15 @@ import pinocchio as pin
 from ik.robot import Robot
 from retarget import fidelity
 from retarget.files import SpooledArray, spooled_percentile
+from stabiliser.sole_contact import cop_margin
 from retarget.rotations import log3
 from retarget.trajectory import Trajectory
 from stabiliser.support import polygon_centre, signed_distance
 
 __all__ = ["FidelityErrors", "SpooledFidelityErrors", "SummaryBuilder", "sole_drift", "summarise"]
+
+#: A sole carrying less than this normal force (N) is not counted as loaded (its CoP is undefined).
+LOADED_NEWTONS = 1.0
 
 
 class FidelityErrors:
@@ -94,10 +98,17 @@ class SummaryBuilder:
         robot: the robot. fps: frames per second. polygon: (K, 2) support polygon (world, m).
         q0: (nq,) the first configuration (the soles' start height and tilt).
         errors: where fidelity errors go (:class:`FidelityErrors` or :class:`SpooledFidelityErrors`).
+        splitter: the :class:`ik.contact_wrenches.ContactWrenchSplitter` whose wrenches and torques
+            :meth:`add_contacts` gets (its torque limits and cones); None: no contact figures.
     """
 
-    def __init__(self, robot: Robot, fps: float, polygon: np.ndarray, q0: np.ndarray, errors=None):
-        self.robot, self.fps, self.polygon = robot, fps, polygon
+    def __init__(self, robot: Robot, fps: float, polygon: np.ndarray, q0: np.ndarray, errors=None, splitter=None):
+        self.robot, self.fps, self.polygon, self.splitter = robot, fps, polygon, splitter
+        self.torque_use = np.zeros(robot.n_joints)              # per joint the largest |tau| / limit
+        self.torque_frames = np.zeros(robot.n_joints, dtype=int)  # per joint the frames over its limit
+        self.torque_over_frames = 0
+        self.cop_min = np.full(len(robot.sole_frame_ids), np.inf)
+        self.split_levels = np.zeros(3, dtype=int)
         self.centre = polygon_centre(polygon)
         self.errors = FidelityErrors() if errors is None else errors
         model = robot.model
@@ -130,6 +141,39 @@ class SummaryBuilder:
         self.pos_viol += int(np.sum((joint_positions < robot.lower - 1e-9) | (joint_positions > robot.upper + 1e-9)))
         self.vel_viol += int(np.sum(np.abs(joint_velocities) > robot.velocity_limit + 1e-9))
 
+    def add_contacts(self, wrenches: np.ndarray, torques: np.ndarray, levels: np.ndarray) -> None:
+        """The next frames' sole wrenches (M, S, 6) (sole frames, N and N m), joint torques (M, J)
+        N m and split feasibility levels (M,) (:class:`ik.contact_wrenches.ContactSplit`)."""
+        use = np.abs(torques) / self.splitter.torque_limit
+        self.torque_use = np.maximum(self.torque_use, use.max(axis=0, initial=0.0))
+        over = use > 1.0 + 1e-9
+        self.torque_frames += over.sum(axis=0)
+        self.torque_over_frames += int(np.sum(over.any(axis=1)))
+        for i, cone in enumerate(self.splitter.loose):
+            loaded = wrenches[:, i, 2] > LOADED_NEWTONS
+            if loaded.any():
+                margins = cop_margin(wrenches[loaded, i], cone.x, cone.y)
+                self.cop_min[i] = min(self.cop_min[i], float(np.min(margins)))
+        self.split_levels += np.bincount(levels, minlength=3)
+
+    def contact_figures(self) -> dict[str, Any]:
+        """The torque and contact figures (empty without a splitter)."""
+        if self.splitter is None:
+            return {}
+        names = self.robot.joint_names
+        worst = int(np.argmax(self.torque_use))
+        sides = list(self.robot.sole_frame_ids)
+        return {
+            "torque_use_max": float(self.torque_use[worst]), "torque_use_max_joint": names[worst],
+            "torque_over_limit_frames": self.torque_over_frames,
+            "torque_over_limit_joints": {names[j]: int(c) for j, c in enumerate(self.torque_frames) if c},
+            "sole_cop_margin_min_mm": {side: 1e3 * float(m) if np.isfinite(m) else None
+                                       for side, m in zip(sides, self.cop_min, strict=True)},
+            "contact_split_frames": {"within_margin": int(self.split_levels[2]),
+                                     "without_margin": int(self.split_levels[1]),
+                                     "infeasible": int(self.split_levels[0])},
+        }
+
     def summary(self, limited_frames: np.ndarray, elapsed: float, n_lead: int, relaxed: int) -> dict[str, Any]:
         """The summary dict (frames, time, soles, ZMP, limits, fidelity).
 
@@ -150,6 +194,7 @@ class SummaryBuilder:
             "position_limit_violations": self.pos_viol, "velocity_limit_violations": self.vel_viol,
             "limiter_frames": {name: int(c) for name, c in zip(self.robot.joint_names, limited_frames, strict=True) if c},
             "qp_relaxed_frames": relaxed,
+            **self.contact_figures(),
             "fidelity": self.errors.report(),
         }
 

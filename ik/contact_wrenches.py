@@ -1,0 +1,142 @@
+"""Inverse dynamics with the ground wrench split between the grounded soles.
+
+For a frame's motion (q, v, a) of the floating-base model, the equations of motion are
+``M(q) a + h(q, v) = S^T tau + sum_i J_i(q)^T w_i``: ``tau`` (J,) the joint torques (N m),
+``w_i`` (6,) the wrench of sole i (force N, moment N m, at the sole frame's origin, in the sole
+frame: :mod:`stabiliser.sole_contact`), ``J_i`` (6, nv) the sole frame's Jacobian in its own
+(LOCAL) frame. With ``tau_id = rnea(q, v, a)``, the base rows fix the soles' total,
+``sum_i J_i[:, :6]^T w_i = tau_id[:6]``, and the joint torques follow,
+``tau = tau_id[6:] - sum_i J_i[:, 6:]^T w_i``.
+
+Two soles on the ground leave the split between them open (an internal force): the split here is
+the one a controller would want and the one that proves feasibility, the wrenches inside every
+sole's contact wrench cone (CoP margin included) that minimise ``sum_j (tau_j / tau_max_j)^2``
+(plus a small regularisation of the wrenches). Where the cones cannot supply the base wrench
+(the ZMP outside the soles, too little friction), the margin is dropped, then the base rows
+become a least-squares target; :attr:`ContactSplit.feasible` says which.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from proxsuite import proxqp
+
+from ik.torque_limits import torque_limits
+from stabiliser.sole_contact import SoleCone
+
+__all__ = ["DEFAULT_COP_MARGIN", "DEFAULT_FRICTION", "ContactSplit", "ContactWrenchSplitter", "splitter_for"]
+
+#: Coulomb friction the split assumes (as the balance step's default, below the floor's, for margin).
+DEFAULT_FRICTION = 0.7
+#: Distance (m) each sole's centre of pressure keeps from the sole's edges where a profile names none
+#: (``balance: cop_margin``).
+DEFAULT_COP_MARGIN = 0.005
+
+#: Weight of the wrench regularisation relative to the normalised torques (per (N or N m)^2).
+WRENCH_REGULARISATION = 1e-8
+
+
+@dataclass(frozen=True)
+class ContactSplit:
+    """One frame's contact wrenches and joint torques.
+
+    Attributes:
+        wrenches: (S, 6) per sole [f, n] at its origin, sole frame (N, N m).
+        torques: (J,) joint torques, N m (actuated joints, ``Robot.joint_names`` order).
+        feasible: 2 the cones with their CoP margin hold; 1 only without the margin; 0 neither
+            (the base wrench was matched in least squares).
+    """
+
+    wrenches: np.ndarray
+    torques: np.ndarray
+    feasible: int
+
+
+class ContactWrenchSplitter:
+    """Splits each frame's ground wrench between the soles (see the module docstring).
+
+    Args:
+        model: the floating-base Pinocchio model. sole_frames: the S sole frame ids.
+        cones: per sole its :class:`stabiliser.sole_contact.SoleCone` (with the CoP margin);
+            loose: the same without the margin (the fallback).
+        idx_v: (J,) velocity indices of the actuated joints. torque_limit: (J,) N m.
+    """
+
+    def __init__(self, model: pin.Model, sole_frames: list[int], cones: list[SoleCone], loose: list[SoleCone],
+                 idx_v: np.ndarray, torque_limit: np.ndarray):
+        self.model, self.data = model, model.createData()
+        self.frames, self.cones, self.loose = list(sole_frames), cones, loose
+        self.idx_v = np.asarray(idx_v)
+        self.torque_limit = np.asarray(torque_limit, dtype=float)
+        self.scale = 1.0 / self.torque_limit**2
+        self._warm: np.ndarray | None = None
+
+    def split(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> ContactSplit:
+        """The contact wrenches and joint torques of one frame (q (nq,), v (nv,), a (nv,))."""
+        model, data = self.model, self.data
+        tau = pin.rnea(model, data, q, v, a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = np.hstack([pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL).T for f in self.frames])
+        base, joints = jac[:6], jac[self.idx_v]                 # (6, 6S), (J, 6S): J_i^T stacked
+        tau_j = tau[self.idx_v]
+        hess = joints.T @ (self.scale[:, None] * joints) + WRENCH_REGULARISATION * np.eye(jac.shape[1])
+        grad = -joints.T @ (self.scale * tau_j)
+        w, level = None, 2
+        for cones in (self.cones, self.loose):
+            w = self._solve(hess, grad, base, tau[:6], cones)
+            if w is not None:
+                break
+            level -= 1
+        if w is None:
+            level = 0
+            w = self._least_squares(hess, grad, base, tau[:6])
+        self._warm = w
+        return ContactSplit(w.reshape(-1, 6), tau_j - joints @ w, level)
+
+    def _solve(self, hess, grad, base, target, cones: list[SoleCone]) -> np.ndarray | None:
+        n = hess.shape[0]
+        c = np.zeros((sum(len(k.rows) for k in cones), n))
+        row = 0
+        for i, cone in enumerate(cones):
+            c[row:row + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
+            row += len(cone.rows)
+        scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
+        res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20), np.zeros(row),
+                                 x=None if self._warm is None else self._warm / scale, eps_abs=1e-10, max_iter=2000)
+        if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return None
+        w = np.asarray(res.x) * scale
+        if np.max(c @ w) > 1e-6 * scale or np.max(np.abs(base @ w - target)) > 1e-6 * scale:
+            return None
+        return w
+
+    @staticmethod
+    def _least_squares(hess, grad, base, target) -> np.ndarray:
+        """The base rows as a heavily weighted target (no cone): the closest split there is."""
+        weight = 1e6
+        lhs = hess + weight * base.T @ base
+        return np.linalg.solve(lhs, -grad + weight * base.T @ target)
+
+    def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray,
+                         accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every frame's split: wrenches (N, S, 6), torques (N, J), feasibility level (N,)."""
+        out = [self.split(q, v, a) for q, v, a in zip(configurations, velocities, accelerations, strict=True)]
+        return (np.array([s.wrenches for s in out]).reshape(len(out), len(self.frames), 6),
+                np.array([s.torques for s in out]).reshape(len(out), len(self.idx_v)),
+                np.array([s.feasible for s in out], dtype=int))
+
+
+def splitter_for(robot, friction: float = DEFAULT_FRICTION, cop_margin: float | None = None) -> ContactWrenchSplitter:
+    """The splitter of an :class:`ik.robot.Robot` on both soles (``robot.sole_frame_ids`` order), its
+    torque limits (:func:`ik.torque_limits.torque_limits`) and the profile's CoP margin
+    (``balance: cop_margin``, else :data:`DEFAULT_COP_MARGIN`)."""
+    margin = robot.profile.balance.get("cop_margin", DEFAULT_COP_MARGIN) if cop_margin is None else cop_margin
+    soles = [robot.profile.soles[side] for side in robot.sole_frame_ids]
+    cones = [SoleCone.of_rectangle(s.x, s.y, friction, margin) for s in soles]
+    loose = [SoleCone.of_rectangle(s.x, s.y, friction, 0.0) for s in soles]
+    return ContactWrenchSplitter(robot.model, list(robot.sole_frame_ids.values()), cones, loose, robot.idx_v,
+                                 torque_limits(robot))
