@@ -33,8 +33,14 @@ class BalanceOptions:
             ground wrench's tangential force stays in the friction pyramid and its vertical moment
             about the polygon centre below ``friction x r x f_z`` (r: half the distance between the
             soles), so the feet can hold the motion without sliding or twisting.
-        friction_model: ``"total"`` (the bound above) or ``"feet"`` (the exact contact wrench cone of
-            the two soles, :mod:`stabiliser.wrench_cone`).
+        friction_model: ``"feet"`` (default: the contact wrench cone of the two soles,
+            :mod:`stabiliser.wrench_cone`, with each sole shrunk by ``cop_margin``: the ground
+            wrench can then be split between the soles with each sole's centre of pressure that far
+            inside it and its own tangential force and twist within friction) or ``"total"`` (the
+            bound above on the total wrench only).
+        cop_margin: the distance (m) each sole's centre of pressure keeps from the sole's edges with
+            ``friction_model="feet"``; ``"profile"`` (default): the profile's ``balance:
+            cop_margin`` (else :data:`ik.contact_wrenches.DEFAULT_COP_MARGIN`).
         twist_radius: the lever (m) the QP first assumes the soles resist a twist with (the vertical
             moment bound ``friction x twist_radius x f_z``, tangential rows as above); frames where
             that cannot be met are solved again with the lever between the feet (half the distance
@@ -63,7 +69,8 @@ class BalanceOptions:
     zmp_margin: float = 0.025
     zmp_iterations: int = 8
     friction: float = 0.7
-    friction_model: str = "total"
+    friction_model: str = "feet"
+    cop_margin: float | str = "profile"
     twist_radius: float | str | None = "profile"
     load_share: float = 0.0
     sole_projection: bool = True

@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ik.balance_options import BalanceOptions
+from ik.contact_wrenches import DEFAULT_COP_MARGIN
 from ik.robot import Robot
 from ik.solvers import PseudoInverseSolver, QPSolver, make_solver
 from ik.tasks import Configuration
@@ -94,6 +95,9 @@ class BalanceParameters:
     qp_preconditioner: bool
 
 
+#: Extra shrink (m) of the soles in the QP's contact wrench cone, for the step's acceptance tolerance.
+COP_TOLERANCE = 0.002
+
 #: the field names, in order: the compiled struct exposes exactly these
 FIELD_NAMES = tuple(f.name for f in fields(BalanceParameters))
 
@@ -130,6 +134,8 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
     share_normals, share_offsets = _load_share_halfplanes(sole_xy, yaw_radius, opts.load_share)
     friction = _friction_cone(robot, start, centre, yaw_radius, opts)
     twist = _twist_cone(robot, centre, yaw_radius, opts)
+    if twist is not None and friction is not None and opts.friction_model == "feet":
+        twist = np.vstack([friction, twist])       # the small twist lever on top of the soles' cone
     lipm = opts.lipm
     return BalanceParameters(
         fps=float(fps),
@@ -173,13 +179,27 @@ def _friction_cone(robot: Robot, start: Configuration, centre: np.ndarray, yaw_r
     if not opts.friction > 0:
         return None
     if opts.friction_model == "feet":
+        # the step accepts a wrench up to ACCEPT_TOLERANCE (per newton) outside its cone: about a
+        # millimetre of centre of pressure, so the soles are shrunk by that much more
+        margin = cop_margin(robot, opts) + COP_TOLERANCE
         placements, corners = [], []
         for side, fid in robot.sole_frame_ids.items():
             m = start.frame_placement(fid)
             placements.append((m.rotation.copy(), m.translation.copy()))
-            corners.append(robot.profile.soles[side].corners())
+            corners.append(robot.profile.soles[side].corners(margin))
         return feet_wrench_cone(placements, corners, opts.friction)
+    if opts.friction_model != "total":
+        raise OptionError(f"unknown friction model {opts.friction_model!r} (use feet or total)")
     return friction_rows(centre, opts.friction, yaw_radius)
+
+
+def cop_margin(robot: Robot, opts: BalanceOptions) -> float:
+    """The CoP margin (m) of the options: a number, or the profile's ``balance: cop_margin``."""
+    if opts.cop_margin == "profile":
+        return float(robot.profile.balance.get("cop_margin", DEFAULT_COP_MARGIN))
+    if isinstance(opts.cop_margin, str) or not opts.cop_margin >= 0:
+        raise OptionError(f"CoP margin must be a number of metres >= 0 or 'profile', got {opts.cop_margin!r}")
+    return float(opts.cop_margin)
 
 
 def _twist_cone(robot: Robot, centre: np.ndarray, yaw_radius: float, opts: BalanceOptions) -> np.ndarray | None:

@@ -36,9 +36,11 @@ class SoleSpec:
     parent: str | None = None
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
-    def corners(self) -> np.ndarray:
-        """(4, 3) rectangle corners in the sole frame, counter-clockwise seen from above."""
+    def corners(self, margin: float = 0.0) -> np.ndarray:
+        """(4, 3) rectangle corners in the sole frame, counter-clockwise seen from above; with a
+        ``margin`` (m), of the rectangle shrunk by that much on every side."""
         (x0, x1), (y0, y1) = self.x, self.y
+        x0, x1, y0, y1 = x0 + margin, x1 - margin, y0 + margin, y1 - margin
         return np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
 
 
