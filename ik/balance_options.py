@@ -46,6 +46,11 @@ class BalanceOptions:
             that cannot be met are solved again with the lever between the feet (half the distance
             between the sole centres). None: the lever between the feet only; ``"profile"``
             (default): the robot profile's ``balance: twist_radius`` (none when it has none).
+        torque_limits: the QP keeps the torque of every joint the contacts do not load (arms, head,
+            waist: outside the chains from the base to the soles) within ``torque_margin`` x its
+            motor's limit (:func:`ik.torque_limits.torque_limits`), linearised per frame like the
+            ZMP (:class:`ik.limits.TorqueLimit`); where the imitation asks for more, it gives way.
+        torque_margin: fraction of each torque limit the QP may use.
         load_share: the least fraction of the weight each foot must carry (0: off): the ZMP stays
             within (1 - 2 load_share) of the half-distance between the sole centres, across the
             feet, so neither foot is unloaded and slides.
@@ -72,6 +77,8 @@ class BalanceOptions:
     friction_model: str = "feet"
     cop_margin: float | str = "profile"
     twist_radius: float | str | None = "profile"
+    torque_limits: bool = True
+    torque_margin: float = 0.95
     load_share: float = 0.0
     sole_projection: bool = True
     engine: str = "auto"

@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from ik.balance_options import BalanceOptions
 from ik.contact_wrenches import DEFAULT_COP_MARGIN
+from ik.torque_limits import torque_limits
 from ik.robot import Robot
 from ik.solvers import PseudoInverseSolver, QPSolver, make_solver
 from ik.tasks import Configuration
@@ -46,7 +47,9 @@ class BalanceParameters:
         normals, offsets: (K, 2), (K,) the support polygon's half-planes ``normals @ p <= offsets`` (m).
         share_normals, share_offsets: (L, 2), (L,) the load-sharing half-planes (L = 0: none).
         friction_rows: (M, 6) the friction cone ``R w <= 0`` of the ground wrench (M = 0: none).
-        twist_rows: (6, 6) the friction cone with the small twist lever, tried first (0 rows: none).
+        twist_rows: (M', 6) the friction cone with the small twist lever, tried first (0 rows: none).
+        torque_joints: (T,) int32 velocity indices of the joints whose torque the QP bounds (T = 0:
+            none); torque_limits: (T,) their bounds, N m.
         zmp_margin: ZMP distance kept inside the polygon, m (0: no ZMP constraint).
         zmp_iterations: at most this many sequential-QP linearisations per frame.
         use_qp: the QP solver (False: the damped pseudo-inverse).
@@ -79,6 +82,8 @@ class BalanceParameters:
     share_offsets: np.ndarray
     friction_rows: np.ndarray
     twist_rows: np.ndarray
+    torque_joints: np.ndarray
+    torque_limits: np.ndarray
     zmp_margin: float
     zmp_iterations: int
     use_qp: bool
@@ -136,6 +141,7 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
     twist = _twist_cone(robot, centre, yaw_radius, opts)
     if twist is not None and friction is not None and opts.friction_model == "feet":
         twist = np.vstack([friction, twist])       # the small twist lever on top of the soles' cone
+    torque_joints, torque_bounds = _torque_bounds(robot, opts)
     lipm = opts.lipm
     return BalanceParameters(
         fps=float(fps),
@@ -152,6 +158,7 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
         share_normals=share_normals, share_offsets=share_offsets,
         friction_rows=np.zeros((0, 6)) if friction is None else np.asarray(friction, dtype=float),
         twist_rows=np.zeros((0, 6)) if twist is None else np.asarray(twist, dtype=float),
+        torque_joints=torque_joints, torque_limits=torque_bounds,
         zmp_margin=float(opts.zmp_margin), zmp_iterations=int(opts.zmp_iterations),
         use_qp=opts.solver == "qp", sole_projection=bool(opts.sole_projection),
         centre=np.asarray(centre, dtype=float), gamma=float(lipm.gamma), k_xi=float(lipm.k_xi),
@@ -210,6 +217,29 @@ def _twist_cone(robot: Robot, centre: np.ndarray, yaw_radius: float, opts: Balan
     if opts.friction > 0 and twist is not None and twist < yaw_radius:
         return friction_rows(centre, opts.friction, float(twist))
     return None
+
+
+def contact_free_joints(robot: Robot) -> np.ndarray:
+    """(T,) indices (into ``robot.joint_names``) of the actuated joints on no chain from the base to a
+    sole: their torques do not depend on how the ground wrench is split between the soles."""
+    model = robot.model
+    loaded = set()
+    for fid in robot.sole_frame_ids.values():
+        loaded.update(model.supports[model.frames[fid].parentJoint])
+    idx_v = list(robot.idx_v)
+    ids = [model.getJointId(name) for name in robot.joint_names]
+    return np.array([i for i, jid in enumerate(ids) if jid not in loaded and idx_v[i] >= 6], dtype=int)
+
+
+def _torque_bounds(robot: Robot, opts: BalanceOptions) -> tuple[np.ndarray, np.ndarray]:
+    """The QP's torque rows: (T,) int32 velocity indices and (T,) limits x margin, N m."""
+    if not opts.torque_limits:
+        return np.zeros(0, dtype=np.int32), np.zeros(0)
+    if not 0 < opts.torque_margin <= 1:
+        raise OptionError(f"torque margin must be in (0, 1], got {opts.torque_margin}")
+    joints = contact_free_joints(robot)
+    limits = torque_limits(robot)[joints] * opts.torque_margin
+    return robot.idx_v[joints].astype(np.int32), limits.astype(float)
 
 
 def _imitation_weights(robot: Robot, nv: int, base_weight: float) -> np.ndarray:

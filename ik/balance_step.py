@@ -33,13 +33,14 @@ import pinocchio as pin
 
 from ik.balance_parameters import BalanceParameters
 from ik.dynamics import finite_difference_motion
-from ik.limits import Bounds, Constraint, FrictionLimit, JointVelocityLimit, ZmpLimit
+from ik.limits import Bounds, Constraint, FrictionLimit, JointVelocityLimit, TorqueLimit, ZmpLimit
 from ik.solvers import PseudoInverseSolver, QPSolver, SolverResult, damped_solve
 from ik.tasks import BaseOrientationTask, Configuration, FrameTask, PostureTask
 from stabiliser.lipm import LipmController, LipmGains
-from stabiliser.zmp import contact_wrench, linearised_wrench, multibody_zmp
+from stabiliser.zmp import linearised_wrench, multibody_zmp
 
-#: a step meets a limit when it misses it by at most this (m for the ZMP margin, per newton for friction)
+#: a step meets a limit when it misses it by at most this (m for the ZMP margin, per newton for friction,
+#: a fraction of the limit for torques)
 TOLERANCE = 1e-3
 
 
@@ -62,7 +63,8 @@ class StepCandidate:
 
     Attributes:
         shortfall: how much (m) its ZMP misses the required margin (0 when it does not).
-        excess: how much its ground wrench exceeds the friction rows, per newton of normal force (>= 0).
+        excess: how much its ground wrench exceeds the friction rows, per newton of normal force, or a
+            torque its limit, as a fraction of the limit, whichever is more (>= 0).
         q: (nq,) the configuration it reaches.
         result: the solver's velocity and whether it relaxed the primary task.
         zmp_margin: its ZMP's distance inside the support polygon, m.
@@ -91,11 +93,13 @@ class StepCandidate:
 @dataclass(frozen=True)
 class Probe:
     """The equality-constrained step of a frame (computed once per frame): the solver's result, the
-    configuration (nq,) it reaches and its realised ground wrench (6,) [f, n] (world origin, N, N m)."""
+    configuration (nq,) it reaches, its realised ground wrench (6,) [f, n] (world origin, N, N m) and
+    inverse dynamics (nv,) (base wrench, then joint torques N m)."""
 
     result: SolverResult
     q: np.ndarray
     wrench: np.ndarray
+    torques: np.ndarray
 
 
 class PythonBalanceStep:
@@ -130,6 +134,7 @@ class PythonBalanceStep:
         self.zmp_limit = ZmpLimit(params.normals, params.offsets, params.share_normals, params.share_offsets)
         self.friction_limit = FrictionLimit(params.friction_rows) if len(params.friction_rows) else None
         self.twist_limit = FrictionLimit(params.twist_rows) if len(params.twist_rows) else None
+        self.torque_limit = TorqueLimit(params.torque_joints, params.torque_limits) if len(params.torque_joints) else None
         self._dyn = model.createData()
         self._history = [q0.copy()]          # the last three configurations
         self._com_history = [self.config.com.copy()]
@@ -253,7 +258,7 @@ class PythonBalanceStep:
         if result is None:
             return None
         q = self._integrate(q_now, result.velocity)
-        return Probe(result, q, self._realised_wrench(q_now, q, v_prev))
+        return Probe(result, q, *self._realised_dynamics(q_now, q, v_prev))
 
     def _frame(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds, q_now: np.ndarray,
                v_prev: np.ndarray, use_zmp: bool, friction: FrictionLimit | None, may_coast: bool,
@@ -262,7 +267,7 @@ class PythonBalanceStep:
         (``may_coast``) coasting."""
         p = self.params
         if use_zmp and probe is not None:
-            margin, excess = self._margins(probe.wrench, friction)
+            margin, excess = self._margins(probe.wrench, probe.torques, friction)
             if margin >= p.zmp_margin - TOLERANCE and excess <= TOLERANCE:
                 self.solver.accept(probe.result.velocity)
                 return StepCandidate(0.0, 0.0, probe.q, probe.result, margin)
@@ -288,16 +293,19 @@ class PythonBalanceStep:
         for _ in range(p.zmp_iterations if use_zmp else 1):
             inequalities: list[Constraint] = []
             if use_zmp:
-                wrench = linearised_wrench(self.model, self._dyn, q_now, v_prev, self.dt, guess)
+                joints = self.torque_limit.joints if self.torque_limit is not None else None
+                wrench = linearised_wrench(self.model, self._dyn, q_now, v_prev, self.dt, guess, joints)
                 inequalities.append(self.zmp_limit.compute_constraint(wrench, offset, margin))
                 if friction is not None:
                     inequalities.append(friction.compute_constraint(wrench, offset))
+                if self.torque_limit is not None:
+                    inequalities.append(self.torque_limit.compute_constraint(wrench, offset))
             result = self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3, inequalities=inequalities)
             q = self._integrate(q_now, result.velocity)
             if not use_zmp:
                 return StepCandidate(0.0, 0.0, q, result, np.inf)
             v_eff = pin.difference(self.model, q_now, q) * fps
-            actual, slide = self._margins(self._realised_wrench(q_now, q, v_prev), friction)
+            actual, slide = self._margins(*self._realised_dynamics(q_now, q, v_prev), friction)
             candidate = StepCandidate(max(p.zmp_margin - actual, 0.0), max(slide, 0.0), q, result, actual)
             if best is None or candidate.score < best.score:
                 best = candidate
@@ -331,13 +339,18 @@ class PythonBalanceStep:
         q[p.idx_q] = np.clip(q[p.idx_q], p.lower, p.upper)
         return q
 
-    def _realised_wrench(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> np.ndarray:
-        """The ground wrench (6,) of this frame for the step q_now -> q, from the finite differences
-        the reported ZMP uses."""
+    def _realised_dynamics(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ground wrench (6,) (world origin, world frame) and the inverse dynamics (nv,) of this
+        frame for the step q_now -> q, from the finite differences the reported ZMP uses."""
         v_eff = pin.difference(self.model, q_now, q) * self.fps
-        return contact_wrench(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * self.fps)
+        tau = pin.rnea(self.model, self._dyn, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * self.fps)
+        world = self._dyn.liMi[1].act(pin.Force(tau[:6]))      # root joint: liMi is its world placement
+        return np.concatenate([world.linear, world.angular]), tau.copy()
 
-    def _margins(self, wrench: np.ndarray, friction: FrictionLimit | None) -> tuple[float, float]:
-        """(ZMP margin m, friction excess per newton) of a ground wrench (6,)."""
+    def _margins(self, wrench: np.ndarray, torques: np.ndarray, friction: FrictionLimit | None) -> tuple[float, float]:
+        """(ZMP margin m, limit excess) of a ground wrench (6,) and inverse dynamics (nv,): the excess
+        is the friction rows' per newton or the torques' as a fraction of their limits, the larger."""
         excess = friction.excess(wrench) if friction is not None else 0.0
+        if self.torque_limit is not None:
+            excess = max(excess, self.torque_limit.excess(torques))
         return self.zmp_limit.margin_of(wrench, self.params.zmp_margin), excess

@@ -9,7 +9,8 @@ the current frame:
   box bounds, not general rows (docs/balance.md);
 * :class:`ZmpLimit` -- the multibody ZMP a margin inside the support polygon (and, optionally, inside
   the load-sharing band between the soles);
-* :class:`FrictionLimit` -- the ground wrench inside a friction (and twist) cone.
+* :class:`FrictionLimit` -- the ground wrench inside a friction (and twist) cone;
+* :class:`TorqueLimit` -- the torques of the joints the contacts do not load, within their limits.
 
 The last two bound the ground wrench ``w = [f, n]`` (6,) (world origin, world frame; N, N m) of
 the frame, face form ``R w <= 0``; with the wrench linearised in ``v``
@@ -147,3 +148,27 @@ class FrictionLimit:
     def excess(self, wrench: np.ndarray) -> float:
         """``max(R w) / f_z``: how far (per newton of normal force) ``wrench`` (6,) is outside the cone."""
         return float(np.max(self.rows @ wrench) / max(wrench[2], 1e-6))
+
+
+@dataclass(frozen=True)
+class TorqueLimit:
+    """``|tau_j| <= limit_j`` for joints whose torque the contact wrenches do not enter (outside every
+    chain from the base to a sole: arms, head, waist), with ``tau`` the inverse dynamics of the
+    frame, linearised in v (:func:`stabiliser.zmp.linearised_wrench` with ``torque_joints``).
+
+    Attributes:
+        joints: (T,) velocity indices. limits: (T,) N m.
+    """
+
+    joints: np.ndarray
+    limits: np.ndarray
+
+    def compute_constraint(self, wrench: LinearisedWrench, offset: np.ndarray) -> Constraint:
+        """The 2T rows on v: ``S (v + offset) + c <= limit`` and ``-(S (v + offset) + c) <= limit``."""
+        s, c = wrench.torque_slope, wrench.torque_constant
+        moved = c + s @ offset
+        return Constraint(np.vstack([s, -s]), np.concatenate([self.limits - moved, self.limits + moved]))
+
+    def excess(self, torques: np.ndarray) -> float:
+        """``max(|tau_j| / limit_j) - 1`` (>= 0 beyond a limit) of the full torque vector (nv,)."""
+        return float(np.max(np.abs(torques[self.joints]) / self.limits)) - 1.0

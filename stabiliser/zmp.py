@@ -21,10 +21,13 @@ GRAVITY = 9.81
 
 class LinearisedWrench(NamedTuple):
     """The ground wrench [f, n] (6,) (world origin, world frame; N, N m) as an affine function of the
-    model velocity v (nv,): ``slope @ v + constant``; slope (6, nv), constant (6,)."""
+    model velocity v (nv,): ``slope @ v + constant``; slope (6, nv), constant (6,). With joints asked
+    for, their torques (N m) too: ``torque_slope @ v + torque_constant``, (T, nv) and (T,)."""
 
     slope: np.ndarray
     constant: np.ndarray
+    torque_slope: np.ndarray | None = None
+    torque_constant: np.ndarray | None = None
 
 
 def lipm_zmp(com: np.ndarray, com_acc: np.ndarray, z_ground: float = 0.0, variable_height: bool = False,
@@ -65,7 +68,7 @@ def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
 
 
 def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
-                      v_guess: np.ndarray | None = None) -> LinearisedWrench:
+                      v_guess: np.ndarray | None = None, torque_joints: np.ndarray | None = None) -> LinearisedWrench:
     """The ground wrench of frame k as an affine function of the velocity chosen there: ``W v + w0``.
 
     The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central
@@ -75,8 +78,13 @@ def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: n
     derivatives), then moved to the world origin. Re-linearising about the solution (sequential QP)
     makes it exact.
 
+    The inverse dynamics rows of ``torque_joints`` (velocity indices of joints outside every chain
+    from the base to a sole, whose torque the contact wrenches do not enter) are linearised the same
+    way: their torques in the motion ``tau = M a + h``.
+
     Args:
         q: (nq,) configuration of frame k. v_prev: (nv,) the velocity that led into it. dt: frame period, s.
+        torque_joints: (T,) velocity indices, or None.
     """
     v_g = v_prev if v_guess is None else v_guess
     v_c = 0.5 * (v_prev + v_g)
@@ -84,7 +92,8 @@ def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: n
     pin.computeRNEADerivatives(model, data, q, v_c, a_g)
     mass = np.triu(data.M) + np.triu(data.M, 1).T
     slope = (0.5 * data.dtau_dv + mass / dt)[:6]
-    tau_g = pin.rnea(model, data, q, v_c, a_g)[:6]
+    tau_all = pin.rnea(model, data, q, v_c, a_g)
+    tau_g = tau_all[:6]
     rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
     pos = q[:3]
     skew = np.array([[0.0, -pos[2], pos[1]], [pos[2], 0.0, -pos[0]], [-pos[1], pos[0], 0.0]])
@@ -93,7 +102,12 @@ def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: n
     to_world[3:, 3:] = rot
     to_world[3:, :3] = skew @ rot
     w = to_world @ slope
-    return LinearisedWrench(w, to_world @ (tau_g - slope @ v_g))
+    if torque_joints is None or not len(torque_joints):
+        return LinearisedWrench(w, to_world @ (tau_g - slope @ v_g))
+    joints = np.asarray(torque_joints)
+    torque_slope = 0.5 * data.dtau_dv[joints] + mass[joints] / dt
+    return LinearisedWrench(w, to_world @ (tau_g - slope @ v_g), torque_slope,
+                            tau_all[joints] - torque_slope @ v_g)
 
 
 def halfplane_rows(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:

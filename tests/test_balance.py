@@ -51,14 +51,19 @@ def test_feet_fixed_zmp_inside_limits_held(name, solver):
 
 def test_twist_bound_from_the_profile_or_the_options():
     talos, g1 = load_robot("talos"), load_robot("g1")
-    assert len(BalanceTracker(talos, 30.0, talos.q_standing).parameters.twist_rows) == 6    # profile: 0.01 m
+    tracker = BalanceTracker(talos, 30.0, talos.q_standing)
+    cone = len(tracker.parameters.friction_rows)                  # the soles' contact wrench cone
+    assert len(tracker.parameters.twist_rows) == cone + 6          # profile: 0.01 m, on top of the cone
     assert len(BalanceTracker(g1, 30.0, g1.q_standing).parameters.twist_rows) == 0         # profile: none
     off = BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius=None))
     assert len(off.parameters.twist_rows) == 0
     wide = BalanceTracker(g1, 30.0, g1.q_standing, BalanceOptions(twist_radius=0.02))
-    assert len(wide.parameters.twist_rows) == 6
+    rows = wide.parameters.twist_rows[-6:]
+    assert len(wide.parameters.twist_rows) == len(wide.parameters.friction_rows) + 6
     # the twist rows bound the vertical moment with the small lever: 0.7 x 0.02 x f_z
-    assert wide.parameters.twist_rows[4, 2] == pytest.approx(-0.7 * 0.02)
+    assert rows[4, 2] == pytest.approx(-0.7 * 0.02)
+    total = BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(friction_model="total"))
+    assert len(total.parameters.twist_rows) == 6
     with pytest.raises(OptionError, match="twist radius"):
         BalanceTracker(talos, 30.0, talos.q_standing, BalanceOptions(twist_radius="wide"))
     with pytest.raises(OptionError, match="twist radius"):

@@ -111,8 +111,8 @@ def test_missing_urdf(tmp_path):
 
 
 def test_profile_balance_section(tmp_path):
-    assert load_robot("talos").profile.balance == {"twist_radius": 0.01}
-    assert load_robot("g1").profile.balance == {}
+    assert load_robot("talos").profile.balance == {"twist_radius": 0.01, "cop_margin": 0.01}
+    assert load_robot("g1").profile.balance == {"cop_margin": 0.005}
     urdf = load_robot("talos").profile.urdf
     raw = yaml.safe_load(bundled_profile("talos").read_text())
     for bad, words in (({"twist": 0.01}, "unknown keys ['twist']"), ({"twist_radius": -1}, "must be > 0"),

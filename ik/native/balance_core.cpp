@@ -216,7 +216,7 @@ Probe BalanceCore::probe_step(const MatrixXd& a, const VectorXd& b, const Vector
   Probe pr;
   if (!solver_.equality_step(a, b, v_sec, bounds, pr.v)) return pr;
   pr.q = integrate(q_now, pr.v);
-  pr.wrench = realised_wrench(q_now, pr.q, v_prev);
+  pr.wrench = realised_wrench(q_now, pr.q, v_prev, pr.tau);
   pr.ok = true;
   return pr;
 }
@@ -226,7 +226,7 @@ StepCandidate BalanceCore::frame(const MatrixXd& a, const VectorXd& b, const Vec
                                  const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction,
                                  bool may_coast, const Probe& probe) {
   if (use_zmp && probe.ok) {
-    const double margin = zmp_margin_of(p_, probe.wrench), excess = friction_excess(friction, probe.wrench);
+    const auto [margin, excess] = margins(probe.wrench, probe.tau, friction);
     if (margin >= p_.zmp_margin - kTolerance && excess <= kTolerance) {
       solver_.accept(probe.v);
       return {0.0, 0.0, probe.q, {probe.v, false}, margin};
@@ -257,18 +257,21 @@ StepCandidate BalanceCore::sequential_qp(const MatrixXd& a, const VectorXd& b, c
   for (int it = 0; it < iterations; ++it) {
     std::vector<Constraint> inequalities;
     if (use_zmp) {
-      MatrixXd w_lin;
-      VectorXd w0;
-      linearised_wrench(model_, dyn_, q_now, v_prev, guess ? *guess : v_prev, dt_, w_lin, w0);
+      MatrixXd w_lin, t_lin;
+      VectorXd w0, t0;
+      linearised_wrench(model_, dyn_, q_now, v_prev, guess ? *guess : v_prev, dt_, p_.torque_joints, w_lin, w0, t_lin,
+                        t0);
       inequalities.push_back(wrench_constraint(zmp_rows(p_, margin), w_lin, w0, offset));
       if (friction.rows() > 0) inequalities.push_back(wrench_constraint(friction, w_lin, w0, offset));
+      if (p_.torque_joints.size() > 0) inequalities.push_back(torque_constraint(p_, t_lin, t0, offset));
     }
     const Solution result = solve(a, b, v_sec, bounds, inequalities);
     const VectorXd q = integrate(q_now, result.v);
     if (!use_zmp) return {0.0, 0.0, q, result, std::numeric_limits<double>::infinity()};
     const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-    const Wrench wrench = realised_wrench(q_now, q, v_prev);
-    const double actual = zmp_margin_of(p_, wrench), slide = friction_excess(friction, wrench);
+    VectorXd tau;
+    const Wrench wrench = realised_wrench(q_now, q, v_prev, tau);
+    const auto [actual, slide] = margins(wrench, tau, friction);
     const double shortfall = std::max(p_.zmp_margin - actual, 0.0), excess = std::max(slide, 0.0);
     if (!have_best || shortfall < best.shortfall || (shortfall == best.shortfall && excess < best.excess)) {
       have_best = true;
@@ -290,11 +293,22 @@ Solution BalanceCore::solve(const MatrixXd& a, const VectorXd& b, const VectorXd
   return {v_sec + damped_solve(a, b - a * v_sec, p_.pinv_damping), false};
 }
 
-// the ground wrench of this frame for the step q_now -> q (PythonBalanceStep._realised_wrench)
-Wrench BalanceCore::realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev) {
+// the ground wrench and inverse dynamics tau (nv,) of this frame for the step q_now -> q
+// (PythonBalanceStep._realised_dynamics)
+Wrench BalanceCore::realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau) {
   const double fps = p_.fps;
   const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-  return contact_wrench(model_, dyn_, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
+  const Wrench wrench = contact_wrench(model_, dyn_, q_now, 0.5 * (v_prev + v_eff), (v_eff - v_prev) * fps);
+  tau = dyn_.tau;  // contact_wrench's RNEA
+  return wrench;
+}
+
+// PythonBalanceStep._margins
+std::pair<double, double> BalanceCore::margins(const Wrench& wrench, const VectorXd& tau,
+                                               const MatrixXd& friction) const {
+  double excess = friction_excess(friction, wrench);
+  if (p_.torque_joints.size() > 0) excess = std::max(excess, torque_excess(p_, tau));
+  return {zmp_margin_of(p_, wrench), excess};
 }
 
 }  // namespace balance

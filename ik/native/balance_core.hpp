@@ -19,7 +19,7 @@ namespace balance {
 // one candidate step of a frame (ik.balance_step.StepCandidate)
 struct StepCandidate {
   double shortfall = 0.0;  // m by which its ZMP misses the required margin
-  double excess = 0.0;     // friction excess per newton of normal force
+  double excess = 0.0;     // friction excess per newton of normal force, or torque excess (fraction of limit)
   VectorXd q;              // (nq,) the configuration it reaches
   Solution result;
   double zmp_margin = 0.0;  // m its ZMP is inside the polygon
@@ -36,6 +36,7 @@ struct Probe {
   bool ok = false;
   VectorXd v, q;
   Wrench wrench;
+  VectorXd tau;  // (nv,) the inverse dynamics of the step
 };
 
 // the block of frames BalanceCore::run returns: configurations (n, nq), com (n, 3), zmp_reference (n, 2)
@@ -85,7 +86,9 @@ class BalanceCore {
                               const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction);
   Solution solve(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
                  const std::vector<Constraint>& inequalities);
-  Wrench realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev);
+  Wrench realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau);
+  // (ZMP margin m, limit excess: friction per newton or torque as a fraction of its limit, the larger)
+  std::pair<double, double> margins(const Wrench& wrench, const VectorXd& tau, const MatrixXd& friction) const;
 
   pinocchio::Model model_;
   BalanceParameters p_;

@@ -30,6 +30,8 @@
   X(Eigen::VectorXd, share_offsets)    \
   X(Eigen::MatrixXd, friction_rows)    \
   X(Eigen::MatrixXd, twist_rows)       \
+  X(Eigen::VectorXi, torque_joints)    \
+  X(Eigen::VectorXd, torque_limits)    \
   X(double, zmp_margin)                \
   X(int, zmp_iterations)               \
   X(bool, use_qp)                      \

@@ -3,6 +3,7 @@
 #include "limits.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <utility>
 
@@ -69,6 +70,25 @@ double zmp_margin_of(const BalanceParameters& p, const Wrench& wrench) {
 
 double friction_excess(const MatrixXd& rows, const Wrench& wrench) {
   return rows.rows() > 0 ? (rows * wrench).maxCoeff() / std::max(wrench(2), 1e-6) : 0.0;
+}
+
+Constraint torque_constraint(const BalanceParameters& p, const MatrixXd& t_lin, const VectorXd& t0,
+                             const VectorXd& offset) {
+  const Eigen::Index t = t_lin.rows();
+  const VectorXd moved = t0 + t_lin * offset;
+  Constraint out{MatrixXd(2 * t, t_lin.cols()), VectorXd(2 * t)};
+  out.G.topRows(t) = t_lin;
+  out.G.bottomRows(t) = -t_lin;
+  out.h.head(t) = p.torque_limits - moved;
+  out.h.tail(t) = p.torque_limits + moved;
+  return out;
+}
+
+double torque_excess(const BalanceParameters& p, const VectorXd& tau) {
+  double worst = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < p.torque_joints.size(); ++i)
+    worst = std::max(worst, std::abs(tau(p.torque_joints(i))) / p.torque_limits(i));
+  return worst - 1.0;
 }
 
 }  // namespace balance

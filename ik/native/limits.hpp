@@ -40,4 +40,12 @@ double zmp_margin_of(const BalanceParameters& p, const Wrench& wrench);
 // ik.limits.FrictionLimit.excess: max(R w) / f_z (0 without rows)
 double friction_excess(const MatrixXd& rows, const Wrench& wrench);
 
+// ik.limits.TorqueLimit.compute_constraint: |t_lin (v + offset) + t0| <= torque_limits (2T rows)
+Constraint torque_constraint(const BalanceParameters& p, const MatrixXd& t_lin, const VectorXd& t0,
+                             const VectorXd& offset);
+
+// ik.limits.TorqueLimit.excess: max(|tau_j| / limit_j) - 1 over the bounded joints of the inverse
+// dynamics tau (nv,)
+double torque_excess(const BalanceParameters& p, const VectorXd& tau);
+
 }  // namespace balance

@@ -17,8 +17,10 @@ inline Eigen::Vector2d zmp_of(const Wrench& w, double z_ground) {
 }
 
 // stabiliser.zmp.linearised_wrench: the wrench of the frame at q as w_lin v + w0 (w_lin (6, nv), w0 (6,)),
-// linearised about v_guess; v_prev led into q, dt is the frame period
+// linearised about v_guess; v_prev led into q, dt is the frame period; the torques of the velocity
+// indices torque_joints (T,) likewise, t_lin v + t0 (t_lin (T, nv), t0 (T,); untouched for T = 0)
 void linearised_wrench(const pinocchio::Model& model, pinocchio::Data& data, const VectorXd& q, const VectorXd& v_prev,
-                       const VectorXd& v_guess, double dt, MatrixXd& w_lin, VectorXd& w0);
+                       const VectorXd& v_guess, double dt, const Eigen::VectorXi& torque_joints, MatrixXd& w_lin,
+                       VectorXd& w0, MatrixXd& t_lin, VectorXd& t0);
 
 }  // namespace balance
