@@ -13,7 +13,8 @@ the one a controller would want and the one that proves feasibility, the wrenche
 sole's contact wrench cone (CoP margin included) that minimise ``sum_j (tau_j / tau_max_j)^2``
 (plus a small regularisation of the wrenches). Where the cones cannot supply the base wrench
 (the ZMP outside the soles, too little friction), the margin is dropped, then the base rows
-become a least-squares target; :attr:`ContactSplit.feasible` says which.
+become a least-squares target inside the cones (the best the soles allow); :attr:`ContactSplit.feasible`
+says which, and the base rows left over are the residual.
 """
 
 from __future__ import annotations
@@ -48,11 +49,14 @@ class ContactSplit:
         torques: (J,) joint torques, N m (actuated joints, ``Robot.joint_names`` order).
         feasible: 2 the cones with their CoP margin hold; 1 only without the margin; 0 neither
             (the base wrench was matched in least squares).
+        residual: (6,) the base rows of the inverse dynamics the wrenches do not produce (0 unless
+            ``feasible`` is 0), base frame, N and N m.
     """
 
     wrenches: np.ndarray
     torques: np.ndarray
     feasible: int
+    residual: np.ndarray
 
 
 class ContactWrenchSplitter:
@@ -93,9 +97,9 @@ class ContactWrenchSplitter:
             level -= 1
         if w is None:
             level = 0
-            w = self._least_squares(hess, grad, base, tau[:6])
+            w = self._closest(hess, grad, base, tau[:6])
         self._warm = w
-        return ContactSplit(w.reshape(-1, 6), tau_j - joints @ w, level)
+        return ContactSplit(w.reshape(-1, 6), tau_j - joints @ w, level, tau[:6] - base @ w)
 
     def _solve(self, hess, grad, base, target, cones: list[SoleCone]) -> np.ndarray | None:
         n = hess.shape[0]
@@ -114,12 +118,23 @@ class ContactWrenchSplitter:
             return None
         return w
 
-    @staticmethod
-    def _least_squares(hess, grad, base, target) -> np.ndarray:
-        """The base rows as a heavily weighted target (no cone): the closest split there is."""
+    def _closest(self, hess, grad, base, target) -> np.ndarray:
+        """The base rows as a heavily weighted target inside the cones without margin: the closest
+        split the soles allow (the CoP on a sole's edge, friction at its limit)."""
         weight = 1e6
-        lhs = hess + weight * base.T @ base
-        return np.linalg.solve(lhs, -grad + weight * base.T @ target)
+        scale = max(float(np.abs(target).max()), 1.0)
+        cones = self.loose
+        n = hess.shape[0]
+        c = np.zeros((sum(len(k.rows) for k in cones), n))
+        row = 0
+        for i, cone in enumerate(cones):
+            c[row:row + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
+            row += len(cone.rows)
+        lhs = (hess + weight * base.T @ base) * scale
+        rhs = grad - weight * base.T @ target
+        res = proxqp.dense.solve(lhs, rhs, None, None, c, np.full(row, -1e20), np.zeros(row), eps_abs=1e-10,
+                                 max_iter=4000)
+        return np.asarray(res.x) * scale
 
     def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray,
                          accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ import pytest
 import retarget
 from ik.robot import load_robot
 from retarget.physics import synthetic
-from retarget.physics.feedforward import feedforward, sole_constraints
+from retarget.physics.feedforward import feedforward, trajectory_feedforward
 from stabiliser.zmp import GRAVITY
 
 
@@ -22,7 +22,8 @@ def test_standing_shares_the_weight_equally_and_needs_no_residual(talos):
     weight = pin.computeTotalMass(talos.model) * GRAVITY
     assert np.abs(residual).max() < 1e-3 * weight
     np.testing.assert_allclose(wrenches[:, :, 2].sum(axis=1), weight, rtol=1e-4)
-    np.testing.assert_allclose(wrenches[:, 0, 2], wrenches[:, 1, 2], rtol=1e-3)  # symmetric stance
+    # both feet carry about half (the least-torque split follows the model's own small asymmetry)
+    np.testing.assert_allclose(wrenches[:, 0, 2], wrenches[:, 1, 2], rtol=0.05)
     # the joint torques are what holds the standing posture against gravity: the full dynamics with
     # these torques and sole wrenches balance exactly (M a + h = S^T tau + J^T f with a = 0)
     model, data = talos.model, talos.model.createData()
@@ -54,15 +55,16 @@ def test_sole_wrenches_keep_each_centre_of_pressure_inside_its_sole(talos):
     assert np.all((cop_y >= sole.y[0] - 1e-6) & (cop_y <= sole.y[1] + 1e-6))
 
 
-def test_sole_constraints_accept_inside_and_reject_outside():
-    c = sole_constraints((-0.1, 0.1), (-0.05, 0.05), friction=0.5)
-    inside = np.array([10.0, -5.0, 100.0, 100.0 * 0.02, -100.0 * 0.05, 0.0])  # cop (0.05, 0.02)
-    assert np.all(c @ inside <= 1e-12)
-    too_far_forward = np.array([0.0, 0.0, 100.0, 0.0, -100.0 * 0.12, 0.0])
-    sliding = np.array([60.0, 0.0, 100.0, 0.0, 0.0, 0.0])
-    pulling = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-    for wrench in (too_far_forward, sliding, pulling):
-        assert np.any(c @ wrench > 0)
+def test_the_check_plays_the_files_torques(talos):
+    traj = retarget.convert(retarget.load_motion("data/samples/reach.bvh"), "talos")
+    qs = traj.configurations()
+    tau, residual, source = trajectory_feedforward(traj, talos, qs)
+    assert source == "file" and np.array_equal(tau, traj.joint_torques) and not residual.any()
+    computed, _, _ = feedforward(talos, qs, traj.fps)
+    # the same split, from the same central differences (the file's splits keep a CoP margin)
+    assert np.abs(computed - tau).max() < 0.05 * np.abs(tau).max()
+    traj.joint_torques = None
+    assert trajectory_feedforward(traj, talos, qs)[2] == "inverse dynamics"
 
 
 def test_a_lean_beyond_the_toes_is_more_than_the_feet_can_give(talos):

@@ -30,7 +30,7 @@ from ik.robot import Robot, load_robot
 from retarget.errors import OptionError, ProfileError
 from retarget.physics import metrics
 from retarget.physics.controller import Reference, ServoGains, command, configure_actuators, servo_torque
-from retarget.physics.feedforward import feedforward
+from retarget.physics.feedforward import feedforward, trajectory_feedforward
 from retarget.physics.model import PhysicsModel, PhysicsOptions, from_mjcf, from_urdf
 from retarget.physics.video import VideoRecorder
 from retarget.trajectory import Trajectory
@@ -240,7 +240,8 @@ class _Run:
         self.kp, self.kd = options.gains.gains(pm.effort_limit)
         configure_actuators(model, pm.actuator_index, self.kp, self.kd)
         damping = model.dof_damping[pm.dof_index].copy()
-        tau_ff, _, self.residual = feedforward(robot, configurations, trajectory.fps, damping=damping)
+        tau_ff, self.residual, self.feedforward_source = trajectory_feedforward(trajectory, robot, configurations,
+                                                                                damping)
         joint_q = self.joint_q = configurations[:, 7:]
         if len(joint_q) > 1:
             joint_v = np.gradient(joint_q, 1.0 / trajectory.fps, axis=0)
