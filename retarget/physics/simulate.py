@@ -55,6 +55,10 @@ class SimulationOptions:
         contact_fraction: a sole is in contact (for slip) when it carries this fraction of the robot's
             weight; a foot that unloads and reloads is anchored anew.
         slip_limit_mm: a run with more foot slip than this does not pass.
+        torque_limit_ratio: nor one whose servos are asked for more than this x a joint's torque limit
+            (feed-forward and PD together, before the actuator clips it).
+        cop_margin_min_mm: nor one whose measured centre of pressure comes nearer than this (mm) to
+            the edge of the soles on the ground (a sole rolling onto its edge).
         cop_block: samples averaged into one centre-of-pressure reading (10 ms at 1 kHz).
         after_fall: seconds simulated past a fall when recording a video (the figures stop at the fall).
     """
@@ -67,6 +71,8 @@ class SimulationOptions:
     fall_tilt_deg: float = 30.0
     contact_fraction: float = 0.05
     slip_limit_mm: float = 5.0
+    torque_limit_ratio: float = 1.0
+    cop_margin_min_mm: float = 0.0
     cop_block: int = 10
     after_fall: float = 1.0
 
@@ -416,8 +422,12 @@ def _judge(run: _Run, trajectory: Trajectory) -> dict[str, Any]:
         notes.append("the reference needs more than the feet can give (its ZMP leaves the soles or friction "
                      "is exceeded): the feed-forward is the best the contacts allow")
     sides = run.sides
+    over_torque = torque["demanded_max"] > options.torque_limit_ratio + 1e-6
+    rolled = cop_min is not None and cop_min < options.cop_margin_min_mm
+    if rolled:
+        notes.append(f"the centre of pressure came {cop_min:.1f} mm from the soles' edge (a sole rolled)")
     return dict(
-        passed=not fell and slip_mm <= options.slip_limit_mm, fell=fell,
+        passed=not fell and slip_mm <= options.slip_limit_mm and not over_torque and not rolled, fell=fell,
         fall_time_s=float(rec.t[fall]) if fell else None, fall_reason=reason,
         slip_mm=slip_mm, slip_left_mm=1000 * slips[sides.index("left")] if "left" in sides else 0.0,
         slip_right_mm=1000 * slips[sides.index("right")] if "right" in sides else 0.0,
