@@ -33,9 +33,23 @@ def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
         f"fidelity    arm mean {fid['arm']['mean']:.1f} deg (p95 {fid['arm']['p95']:.1f}); overall mean "
         f"{fid['overall']['mean']:.1f} deg (p95 {fid['overall']['p95']:.1f})",
     ]
+    if "torque_use_max" in s:
+        lines.insert(-1, _contact_line(s))
     detail = [f"{k} {v['mean']:.1f}" for k, v in fid.items() if k not in ("arm", "overall") and v["frames"]]
     if detail:
         lines.append("            " + ", ".join(detail))
     for w in s.get("warnings", []):
         lines.append(f"warning     {w}")
     return "\n".join(lines)
+
+
+def _contact_line(s: dict[str, Any]) -> str:
+    """Torque use and each sole's centre-of-pressure margin (trajectory format 2)."""
+    cop = ", ".join(f"{side} {'unloaded' if m is None else f'{m:.1f} mm'}"
+                    for side, m in s["sole_cop_margin_min_mm"].items())
+    over = s["torque_over_limit_frames"]
+    split = s["contact_split_frames"]
+    outside = split["without_margin"] + split["infeasible"]
+    return (f"dynamics    torque max {s['torque_use_max']:.2f} x limit ({s['torque_use_max_joint']}), "
+            f"{over} frames over; sole CoP margin min {cop}"
+            + (f"; {outside} frames the soles cannot hold within the margin" if outside else ""))
