@@ -39,11 +39,12 @@ class BuildNative(build_ext):
         eigen = [p for p in _cmeel_prefixes() if (p / "include" / "eigen3" / "Eigen").is_dir()]
         if not prefixes or not eigen:
             # a CompileError lets the optional extension be skipped (the Python engine is used)
-            raise CompileError("the Pinocchio and Eigen headers (cmeel wheels) are not in the build environment")
+            raise CompileError("the Pinocchio and Eigen headers (cmeel wheels) are not in the build "
+                               "environment")
         import numpy
 
-        ext.include_dirs += [str(prefixes[0] / "include"), str(eigen[0] / "include" / "eigen3"), numpy.get_include(),
-                             sysconfig.get_paths()["include"]]
+        ext.include_dirs += [str(prefixes[0] / "include"), str(eigen[0] / "include" / "eigen3"),
+                             numpy.get_include(), sysconfig.get_paths()["include"]]
         ext.library_dirs += [str(prefixes[0] / "lib")]
         # in site-packages: ik/native/ -> ../../cmeel.prefix/lib; an editable install finds the
         # libraries already loaded by `import pinocchio` (ik.native imports it first)
@@ -53,14 +54,16 @@ class BuildNative(build_ext):
 
 native = Extension(
     "ik.native._balance_native",
-    sources=["ik/native/module.cpp", "ik/native/balance_core.cpp", "ik/native/solvers.cpp", "ik/native/limits.cpp",
-             "ik/native/wrench.cpp", "ik/native/trajectory_dynamics.cpp", "ik/native/kinematic_floor.cpp"],
+    sources=["ik/native/module.cpp", "ik/native/balance_core.cpp", "ik/native/solvers.cpp",
+             "ik/native/limits.cpp", "ik/native/wrench.cpp", "ik/native/trajectory_dynamics.cpp",
+             "ik/native/kinematic_floor.cpp"],
     language="c++",
     extra_compile_args=["-std=c++17", "-O3", "-g0", "-DNDEBUG", "-Wno-deprecated-declarations"],
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"), ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
                    ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None), ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
                    ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None)],
-    libraries=["pinocchio_default", "eigenpy", f"boost_python{sys.version_info.major}{sys.version_info.minor}"],
+    libraries=["pinocchio_default", "eigenpy",
+               f"boost_python{sys.version_info.major}{sys.version_info.minor}"],
     optional=True,
 )
 

@@ -29,14 +29,16 @@ def run_one(job: tuple[str, str]) -> dict:
     return {"clip": Path(path).name, "robot": robot, "torque_use_max": s["torque_use_max"],
             "torque_joint": s["torque_use_max_joint"], "torque_over_frames": s["torque_over_limit_frames"],
             "cop_left_mm": cop.get("left"), "cop_right_mm": cop.get("right"),
-            "split_outside_margin": s["contact_split_frames"]["without_margin"] + s["contact_split_frames"]["infeasible"],
+            "split_outside_margin": (s["contact_split_frames"]["without_margin"]
+                                     + s["contact_split_frames"]["infeasible"]),
             "frames": s["frames"], "zmp_margin_min_mm": s["zmp_margin_min_mm"],
             "arm_fidelity_deg": s["fidelity"]["arm"]["mean"]}
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    parser.add_argument("data", nargs="?",
+                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
     parser.add_argument("--robots", default="talos,g1")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", default=None)
@@ -49,7 +51,8 @@ def main(argv: list[str]) -> int:
           "| frames outside margin | ZMP margin mm | arm deg |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['clip']} | {r['robot']} | {r['frames']} | {r['torque_use_max']:.2f} | {r['torque_joint']} | "
+        print(f"| {r['clip']} | {r['robot']} | {r['frames']} | {r['torque_use_max']:.2f} | "
+              f"{r['torque_joint']} | "
               f"{r['torque_over_frames']} | {r['cop_left_mm']:.1f} | {r['cop_right_mm']:.1f} | "
               f"{r['split_outside_margin']} | {r['zmp_margin_min_mm']:.1f} | {r['arm_fidelity_deg']:.2f} |")
     if args.json:

@@ -37,12 +37,14 @@ def run_one(job: tuple[str, str, bool, str | None]) -> list[dict]:
     path, robot, stabilise, models = job
     traj = retarget.convert(retarget.load_motion(path), robot, stabilise=stabilise)
     rows = []
-    for name, mjcf in [("project", None)] + ([("menagerie", str(Path(models) / MENAGERIE[robot]))] if models else []):
+    for name, mjcf in [("project", None)] + ([("menagerie", str(Path(models) / MENAGERIE[robot]))]
+                                             if models else []):
         rep = simulate(traj, mjcf=mjcf)
-        rows.append({"clip": Path(path).name, "robot": robot, "mode": "balanced" if stabilise else "kinematic",
-                     "model": name, "fell": f"{rep.fall_time_s:.2f} s" if rep.fell else "no", "slip": rep.slip_mm,
-                     "cop": rep.cop_margin_min_mm, "track": rep.tracking_max_deg, "torque": rep.torque_demand_max,
-                     "passed": rep.passed})
+        rows.append({"clip": Path(path).name, "robot": robot,
+                     "mode": "balanced" if stabilise else "kinematic", "model": name,
+                     "fell": f"{rep.fall_time_s:.2f} s" if rep.fell else "no", "slip": rep.slip_mm,
+                     "cop": rep.cop_margin_min_mm, "track": rep.tracking_max_deg,
+                     "torque": rep.torque_demand_max, "passed": rep.passed})
     return rows
 
 
@@ -63,7 +65,8 @@ def main(argv: list[str]) -> int:
     models = str(data / "models") if args.menagerie else None
     jobs = [(str(c), r, True, models) for c in clips for r in args.robots.split(",")]
     if args.kinematic:
-        jobs += [(str(c), r, False, models) for c in clips if c.name in UPPER_BODY for r in args.robots.split(",")]
+        jobs += [(str(c), r, False, models)
+                 for c in clips if c.name in UPPER_BODY for r in args.robots.split(",")]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = [row for rows in pool.map(run_one, jobs) for row in rows]
     print("| clip | robot | trajectory | model | fell | slip mm | CoP margin min mm | tracking max deg "
@@ -71,7 +74,8 @@ def main(argv: list[str]) -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         cop = "n/a" if r["cop"] is None else f"{r['cop']:.1f}"
-        print(f"| {r['clip']} | {r['robot']} | {r['mode']} | {r['model']} | {r['fell']} | {r['slip']:.1f} | {cop} | "
+        print(f"| {r['clip']} | {r['robot']} | {r['mode']} | {r['model']} | {r['fell']} | "
+              f"{r['slip']:.1f} | {cop} | "
               f"{r['track']:.1f} | {r['torque']:.2f} | {'yes' if r['passed'] else 'NO'} |")
     print(f"{sum(r['passed'] for r in rows)} of {len(rows)} passed")
     return 0

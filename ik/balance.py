@@ -51,8 +51,8 @@ class BalancedMotion:
     margin_shortfalls: int = 0
 
 
-def make_engine(model: pin.Model, params: BalanceParameters, q_start: np.ndarray, base_orientation: np.ndarray,
-                engine: str = "auto") -> PythonBalanceStep | NativeBalanceStep:
+def make_engine(model: pin.Model, params: BalanceParameters, q_start: np.ndarray,
+                base_orientation: np.ndarray, engine: str = "auto") -> PythonBalanceStep | NativeBalanceStep:
     """The balance step named by ``engine`` (:data:`ik.balance_options.ENGINES`).
 
     Raises:
@@ -96,7 +96,8 @@ class BalanceTracker:
         self.parameters = balance_parameters(robot, fps, self._start, self.polygon, self.opts)
         if base_orientation is None:
             base_orientation = self._start.data.oMi[1].rotation.copy()
-        self._engine = make_engine(robot.model, self.parameters, self._start.q, base_orientation, self.opts.engine)
+        self._engine = make_engine(robot.model, self.parameters, self._start.q, base_orientation,
+                                   self.opts.engine)
 
     @property
     def engine(self) -> str:
@@ -151,7 +152,8 @@ class BalanceTracker:
         """
         return self._engine.step(joint_target, joint_velocity, base_orientation)
 
-    def run(self, joint_targets: np.ndarray, joint_velocities: np.ndarray, base_orientations: np.ndarray | None = None,
+    def run(self, joint_targets: np.ndarray, joint_velocities: np.ndarray,
+            base_orientations: np.ndarray | None = None,
             progress: Callable[[int], None] | None = None) -> TrackedFrames:
         """Step through a block of frames as :func:`track` does: frame k+1 from ``joint_targets[k]``,
         ``joint_velocities[k + 1]`` and ``base_orientations[k + 1]``; row 0 is the current state.

@@ -20,10 +20,10 @@ import pinocchio as pin
 
 from ik.balance_options import BalanceOptions
 from ik.contact_wrenches import DEFAULT_COP_MARGIN
-from ik.torque_limits import torque_limits
 from ik.robot import Robot
 from ik.solvers import PseudoInverseSolver, QPSolver, make_solver
 from ik.tasks import Configuration
+from ik.torque_limits import torque_limits
 from stabiliser.errors import OptionError
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
 from stabiliser.wrench_cone import feet_wrench_cone
@@ -149,7 +149,8 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
         sole_target_0=start.frame_placement(sole_ids[0]).homogeneous,
         sole_target_1=start.frame_placement(sole_ids[1]).homogeneous,
         sole_gain=float(opts.sole_gain * fps), com_height_gain=float(opts.com_height_gain),
-        com_height=float(start.com[2]), posture_gain=float(opts.posture_gain), base_gain=float(opts.base_gain),
+        com_height=float(start.com[2]), posture_gain=float(opts.posture_gain),
+        base_gain=float(opts.base_gain),
         idx_q=robot.idx_q.astype(np.int32), idx_v=robot.idx_v.astype(np.int32),
         lower=robot.lower.astype(float), upper=robot.upper.astype(float),
         vmax=(opts.velocity_margin * robot.velocity_limit).astype(float),
@@ -209,11 +210,13 @@ def cop_margin(robot: Robot, opts: BalanceOptions) -> float:
     return float(opts.cop_margin)
 
 
-def _twist_cone(robot: Robot, centre: np.ndarray, yaw_radius: float, opts: BalanceOptions) -> np.ndarray | None:
+def _twist_cone(robot: Robot, centre: np.ndarray, yaw_radius: float,
+                opts: BalanceOptions) -> np.ndarray | None:
     """Rows (6, 6) of the friction cone with the small twist lever (tried first), or None."""
     twist = robot.profile.balance.get("twist_radius") if opts.twist_radius == "profile" else opts.twist_radius
     if isinstance(twist, str) or (twist is not None and not twist > 0):
-        raise OptionError(f"twist radius must be a positive number of metres, None or 'profile', got {twist!r}")
+        raise OptionError("twist radius must be a positive number of metres, None or 'profile', "
+                          f"got {twist!r}")
     if opts.friction > 0 and twist is not None and twist < yaw_radius:
         return friction_rows(centre, opts.friction, float(twist))
     return None

@@ -121,20 +121,21 @@ class PythonBalanceStep:
         self.soles = [FrameTask(int(fid), pin.SE3(target), gain=params.sole_gain)
                       for fid, target in zip(params.sole_frames, targets, strict=True)]
         gains = LipmGains(params.gamma, params.k_xi, params.integral_limit, params.variable_height)
-        self.controller = LipmController(centre=params.centre, com_height=params.com_height, dt=self.dt, gains=gains,
-                                         z_ground=params.z_ground)
-        self.solver = (QPSolver(params.regularisation, params.relax_weight, params.qp_preconditioner) if params.use_qp
-                       else PseudoInverseSolver(params.pinv_damping))
+        self.controller = LipmController(centre=params.centre, com_height=params.com_height, dt=self.dt,
+                                         gains=gains, z_ground=params.z_ground)
+        self.solver = (QPSolver(params.regularisation, params.relax_weight, params.qp_preconditioner)
+                       if params.use_qp else PseudoInverseSolver(params.pinv_damping))
         q0 = self.config.q
         self.posture = PostureTask(params.idx_q, params.idx_v, q0[params.idx_q], np.zeros(len(params.idx_q)),
                                    gain=params.posture_gain)
         self.base_task = BaseOrientationTask(base_orientation, gain=params.base_gain)
-        self.joint_limit = JointVelocityLimit(params.idx_q, params.idx_v, params.lower, params.upper, params.vmax,
-                                              model.nv)
+        self.joint_limit = JointVelocityLimit(params.idx_q, params.idx_v, params.lower, params.upper,
+                                              params.vmax, model.nv)
         self.zmp_limit = ZmpLimit(params.normals, params.offsets, params.share_normals, params.share_offsets)
         self.friction_limit = FrictionLimit(params.friction_rows) if len(params.friction_rows) else None
         self.twist_limit = FrictionLimit(params.twist_rows) if len(params.twist_rows) else None
-        self.torque_limit = TorqueLimit(params.torque_joints, params.torque_limits) if len(params.torque_joints) else None
+        self.torque_limit = (TorqueLimit(params.torque_joints, params.torque_limits)
+                             if len(params.torque_joints) else None)
         self._dyn = model.createData()
         self._history = [q0.copy()]          # the last three configurations
         self._com_history = [self.config.com.copy()]
@@ -240,8 +241,8 @@ class PythonBalanceStep:
         p = self.params
         use_zmp = p.use_qp and p.zmp_margin > 0
         q_now = self.config.q.copy()
-        variants = ([(self.twist_limit, False), (self.friction_limit, True)] if use_zmp and self.twist_limit is not None
-                    else [(self.friction_limit, True)])
+        variants = ([(self.twist_limit, False), (self.friction_limit, True)]
+                    if use_zmp and self.twist_limit is not None else [(self.friction_limit, True)])
         probe = self._probe(a, b, v_sec, bounds, q_now, v_prev) if use_zmp else None
         for friction, may_coast in variants:
             best = self._frame(a, b, v_sec, bounds, q_now, v_prev, use_zmp, friction, may_coast, probe)
@@ -282,8 +283,9 @@ class PythonBalanceStep:
                 best = alt
         return best
 
-    def _sequential_qp(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds, q_now: np.ndarray,
-                       v_prev: np.ndarray, use_zmp: bool, friction: FrictionLimit | None) -> StepCandidate:
+    def _sequential_qp(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
+                       q_now: np.ndarray, v_prev: np.ndarray, use_zmp: bool,
+                       friction: FrictionLimit | None) -> StepCandidate:
         """The QP step with the ZMP and friction rows linearised and re-linearised about what was
         realised (up to ``zmp_iterations`` times); the best iterate."""
         p, fps = self.params, self.fps
@@ -300,7 +302,8 @@ class PythonBalanceStep:
                     inequalities.append(friction.compute_constraint(wrench, offset))
                 if self.torque_limit is not None:
                     inequalities.append(self.torque_limit.compute_constraint(wrench, offset))
-            result = self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3, inequalities=inequalities)
+            result = self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3,
+                                       inequalities=inequalities)
             q = self._integrate(q_now, result.velocity)
             if not use_zmp:
                 return StepCandidate(0.0, 0.0, q, result, np.inf)
@@ -339,7 +342,8 @@ class PythonBalanceStep:
         q[p.idx_q] = np.clip(q[p.idx_q], p.lower, p.upper)
         return q
 
-    def _realised_dynamics(self, q_now: np.ndarray, q: np.ndarray, v_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _realised_dynamics(self, q_now: np.ndarray, q: np.ndarray,
+                           v_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The ground wrench (6,) (world origin, world frame) and the inverse dynamics (nv,) of this
         frame for the step q_now -> q, from the finite differences the reported ZMP uses."""
         v_eff = pin.difference(self.model, q_now, q) * self.fps
@@ -347,7 +351,8 @@ class PythonBalanceStep:
         world = self._dyn.liMi[1].act(pin.Force(tau[:6]))      # root joint: liMi is its world placement
         return np.concatenate([world.linear, world.angular]), tau.copy()
 
-    def _margins(self, wrench: np.ndarray, torques: np.ndarray, friction: FrictionLimit | None) -> tuple[float, float]:
+    def _margins(self, wrench: np.ndarray, torques: np.ndarray,
+                 friction: FrictionLimit | None) -> tuple[float, float]:
         """(ZMP margin m, limit excess) of a ground wrench (6,) and inverse dynamics (nv,): the excess
         is the friction rows' per newton or the torques' as a fraction of their limits, the larger."""
         excess = friction.excess(wrench) if friction is not None else 0.0

@@ -84,7 +84,8 @@ class ContactWrenchSplitter:
         tau = pin.rnea(model, data, q, v, a)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        jac = np.hstack([pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL).T for f in self.frames])
+        jac = np.hstack([pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL).T
+                         for f in self.frames])
         base, joints = jac[:6], jac[self.idx_v]                 # (6, 6S), (J, 6S): J_i^T stacked
         tau_j = tau[self.idx_v]
         hess = joints.T @ (self.scale[:, None] * joints) + WRENCH_REGULARISATION * np.eye(jac.shape[1])
@@ -109,8 +110,9 @@ class ContactWrenchSplitter:
             c[row:row + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
             row += len(cone.rows)
         scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
-        res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20), np.zeros(row),
-                                 x=None if self._warm is None else self._warm / scale, eps_abs=1e-10, max_iter=2000)
+        res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
+                                 np.zeros(row), x=None if self._warm is None else self._warm / scale,
+                                 eps_abs=1e-10, max_iter=2000)
         if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None
         w = np.asarray(res.x) * scale
@@ -145,7 +147,8 @@ class ContactWrenchSplitter:
                 np.array([s.feasible for s in out], dtype=int))
 
 
-def splitter_for(robot, friction: float = DEFAULT_FRICTION, cop_margin: float | None = None) -> ContactWrenchSplitter:
+def splitter_for(robot, friction: float = DEFAULT_FRICTION,
+                 cop_margin: float | None = None) -> ContactWrenchSplitter:
     """The splitter of an :class:`ik.robot.Robot` on both soles (``robot.sole_frame_ids`` order), its
     torque limits (:func:`ik.torque_limits.torque_limits`) and the profile's CoP margin
     (``balance: cop_margin``, else :data:`DEFAULT_COP_MARGIN`)."""

@@ -50,10 +50,12 @@ def finite_difference_motion(model: pin.Model, configurations: np.ndarray, fps: 
     if n > 3 and engine != "python":
         module = balance_module()
         if module is not None:
-            v, a = module.finite_difference_motion(model, np.ascontiguousarray(configurations, dtype=float), float(fps))
+            v, a = module.finite_difference_motion(model, np.ascontiguousarray(configurations, dtype=float),
+                                                   float(fps))
             return FiniteDifferences(np.asarray(v), np.asarray(a))
     dt = 1.0 / fps
-    steps = np.array([pin.difference(model, configurations[k], configurations[k + 1]) for k in range(n - 1)]) / dt
+    steps = np.array([pin.difference(model, configurations[k], configurations[k + 1])
+                      for k in range(n - 1)]) / dt
     if n == 1:
         zero = np.zeros((1, model.nv))
         return FiniteDifferences(zero, zero)
@@ -99,6 +101,7 @@ def trajectory_dynamics(model: pin.Model, configurations: np.ndarray, fps: float
     return TrajectoryDynamics(v, a, zmp, com)
 
 
-def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float, z_ground: float = 0.0) -> np.ndarray:
+def trajectory_zmp(model: pin.Model, configurations: np.ndarray, fps: float,
+                   z_ground: float = 0.0) -> np.ndarray:
     """Multibody ZMP (N, 2) of a whole configuration trajectory (N, nq) sampled at ``fps``."""
     return trajectory_dynamics(model, configurations, fps, z_ground).zmp

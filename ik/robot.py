@@ -69,7 +69,8 @@ class RobotProfile:
     landmarks: dict[str, str]
     source: str = ""
     extra: dict = field(default_factory=dict)   # the profile's ``physics`` section (physics check options)
-    balance: dict = field(default_factory=dict)  # the profile's ``balance`` section (ik.balance option defaults)
+    balance: dict = field(default_factory=dict)  # the profile's ``balance`` section
+                                                 # (ik.balance option defaults)
 
 
 def _resolve_urdf(spec: str, profile_dir: Path) -> Path:
@@ -113,7 +114,8 @@ def load_profile(path: str | Path, urdf: str | Path | None = None) -> RobotProfi
             if not (soles[side].x[0] < soles[side].x[1] and soles[side].y[0] < soles[side].y[1]):
                 raise ProfileError(f"{path}: sole {side}: rectangle bounds must be increasing")
         chains = [
-            ChainSpec(name, str(c["parent"]), str(c["child"]), tuple(c["joints"]), bool(c.get("relative", False)))
+            ChainSpec(name, str(c["parent"]), str(c["child"]), tuple(c["joints"]),
+                      bool(c.get("relative", False)))
             for name, c in raw["chains"].items()
         ]
     except (KeyError, TypeError, IndexError, ValueError) as exc:
@@ -227,10 +229,12 @@ class Robot:
             raise ProfileError(f"{p.source}: profile names {' and '.join(parts)} that {p.urdf.name} lacks")
         for chain in p.chains:
             if not 1 <= len(chain.joints) <= 3:
-                raise ProfileError(f"{p.source}: chain {chain.name} has {len(chain.joints)} joints (1 to 3 allowed)")
+                raise ProfileError(f"{p.source}: chain {chain.name} has {len(chain.joints)} joints "
+                                   "(1 to 3 allowed)")
             for name in chain.joints:
                 if m.joints[m.getJointId(name)].nv != 1:
-                    raise ProfileError(f"{p.source}: chain {chain.name}: {name} is not a 1-DoF revolute joint")
+                    raise ProfileError(f"{p.source}: chain {chain.name}: {name} "
+                                       "is not a 1-DoF revolute joint")
 
     def _configuration_from(self, values: dict[str, float]) -> np.ndarray:
         q = pin.neutral(self.model)
@@ -284,7 +288,8 @@ class Robot:
                 f"{self.profile.source}: the standing configuration does not put the soles flat "
                 f"(sole rotation off by {tilt:.3g}); adjust hip/knee/ankle pitch so they sum to zero")
         if abs(soles[0].translation[2] - soles[1].translation[2]) > 1e-6:
-            raise ProfileError(f"{self.profile.source}: the standing configuration puts the soles at different heights")
+            raise ProfileError(f"{self.profile.source}: the standing configuration puts the soles "
+                               "at different heights")
         return q
 
     # ----------------------------------------------------------------------------------------------
@@ -325,11 +330,13 @@ class Robot:
                 b = data.oMi[self.model.getJointId(ankle)].translation
                 lengths.append(np.linalg.norm(a - b))
         if not lengths:
-            raise ProfileError(f"{self.profile.source}: landmarks left_hip/left_ankle are needed for the leg length")
+            raise ProfileError(f"{self.profile.source}: landmarks left_hip/left_ankle are needed "
+                               "for the leg length")
         return float(np.mean(lengths))
 
 
-def load_robot(robot: str = "talos", urdf: str | Path | None = None, profile: str | Path | None = None) -> Robot:
+def load_robot(robot: str = "talos", urdf: str | Path | None = None,
+               profile: str | Path | None = None) -> Robot:
     """Load a bundled robot by name, or any URDF with a profile.
 
     Args:
@@ -341,7 +348,8 @@ def load_robot(robot: str = "talos", urdf: str | Path | None = None, profile: st
     return Robot(load_profile(path, urdf=urdf))
 
 
-def sole_from_contact_spheres(urdf: str | Path, link: str) -> tuple[float, tuple[float, float], tuple[float, float]]:
+def sole_from_contact_spheres(urdf: str | Path,
+                              link: str) -> tuple[float, tuple[float, float], tuple[float, float]]:
     """Sole plane height and rectangle of a link whose collision geometry is contact spheres.
 
     Returns:

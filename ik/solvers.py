@@ -177,7 +177,8 @@ class QPSolver:
                 np.where(np.isfinite(bounds.upper), bounds.upper, _FREE))
 
     @staticmethod
-    def _equality_optimum(diag: np.ndarray, target: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    def _equality_optimum(diag: np.ndarray, target: np.ndarray, a: np.ndarray,
+                          b: np.ndarray) -> np.ndarray | None:
         """argmin 1/2 sum diag (v - target)^2 subject to A v = b (KKT with a diagonal Hessian)."""
         inv = 1.0 / diag
         gram = (a * inv) @ a.T
@@ -188,8 +189,8 @@ class QPSolver:
         lam = np.linalg.solve(factor.T, np.linalg.solve(factor, b - a @ target))
         return target + inv * (a.T @ lam)
 
-    def _qp(self, hess: np.ndarray, grad: np.ndarray, a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            inequality: Constraint | None, soft: int) -> np.ndarray | None:
+    def _qp(self, hess: np.ndarray, grad: np.ndarray, a: np.ndarray, b: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray, inequality: Constraint | None, soft: int) -> np.ndarray | None:
         """proxsuite's solution with the first ``soft`` rows of A in the objective (weight
         ``relax_weight``), the rest as equalities; None unless solved inside the bounds and rows."""
         n = a.shape[1]
@@ -216,7 +217,8 @@ class QPSolver:
         tol = 1e-6
         if np.any(v < lo - tol) or np.any(v > hi + tol):
             return None
-        if inequality is not None and np.any(inequality.G @ v > inequality.h + 1e-6 * (1 + np.abs(inequality.h))):
+        if (inequality is not None
+                and np.any(inequality.G @ v > inequality.h + 1e-6 * (1 + np.abs(inequality.h)))):
             return None
         return v
 

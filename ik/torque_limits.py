@@ -37,7 +37,8 @@ def urdf_efforts(path: str | Path, profile_dir: Path | None = None) -> dict[str,
         root = ET.parse(str(file)).getroot()
     except (OSError, ET.ParseError) as exc:
         lines = str(exc).strip().splitlines()
-        raise ProfileError(f"{file}: cannot read the URDF for effort limits ({lines[0] if lines else exc})") from None
+        raise ProfileError(f"{file}: cannot read the URDF for effort limits "
+                           f"({lines[0] if lines else exc})") from None
     limits = {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")

@@ -165,7 +165,8 @@ def order_statistic(columns, rank: int, limit: int = 1 << 20, size: int = 1 << 2
         for col in columns:
             for p in col.chunks(size):
                 p = p[(p >= lo) & (p < hi)]
-                hist += np.bincount(np.searchsorted(edges, p, side="right") - 1, minlength=len(hist))[:len(hist)]
+                hist += np.bincount(np.searchsorted(edges, p, side="right") - 1,
+                                    minlength=len(hist))[:len(hist)]
         cum = np.cumsum(hist)
         b = int(np.searchsorted(cum, rank - below, side="right"))
         below += int(cum[b - 1]) if b > 0 else 0

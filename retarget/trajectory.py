@@ -91,8 +91,8 @@ class Trajectory:
         fmt = format or ("csv" if path.suffix.lower() == ".csv" else "npz")
         if fmt == "npz":
             frames = {name: getattr(self, name) for name in FRAME_ARRAYS if getattr(self, name) is not None}
-            _write_npz(path, _npz_entries(self.fps, self.robot, self.joint_names, frames, self.support_polygon,
-                                          self.metadata), self.n_frames)
+            _write_npz(path, _npz_entries(self.fps, self.robot, self.joint_names, frames,
+                                          self.support_polygon, self.metadata), self.n_frames)
             return path
         if fmt == "csv":
             data = self._csv_text().encode()
@@ -111,8 +111,8 @@ class Trajectory:
         header += list(self.joint_names) + [f"{n}_vel" for n in self.joint_names]
         header += ["com_x", "com_y", "com_z", "zmp_x", "zmp_y"]
         writer.writerow(header)
-        table = np.hstack([self.times[:, None], self.base_position, self.base_orientation, self.joint_positions,
-                           self.joint_velocities, self.com, self.zmp])
+        table = np.hstack([self.times[:, None], self.base_position, self.base_orientation,
+                           self.joint_positions, self.joint_velocities, self.com, self.zmp])
         for row in table:
             writer.writerow([f"{v:.9g}" for v in row])
         return out.getvalue()
@@ -122,7 +122,8 @@ def _npz_entries(fps: float, robot: str, joint_names: list[str], frames: dict[st
                  support_polygon: np.ndarray, metadata: dict[str, Any]) -> dict[str, Any]:
     """The entries of a trajectory NPZ, in the file's order; ``frames``: the per-frame arrays
     (:data:`FRAME_ARRAYS`), each an array or a :class:`retarget.files.SpooledArray`."""
-    entries: dict[str, Any] = {"fps": np.float64(fps), "robot": np.str_(robot), "joint_names": np.array(joint_names)}
+    entries: dict[str, Any] = {"fps": np.float64(fps), "robot": np.str_(robot),
+                               "joint_names": np.array(joint_names)}
     entries.update({name: frames[name] for name in FRAME_ARRAYS[:6]})
     entries["support_polygon"] = np.asarray(support_polygon)
     entries.update({name: frames[name] for name in FRAME_ARRAYS[6:] if name in frames})
@@ -268,8 +269,10 @@ def _load_csv(path: Path) -> Trajectory:
     traj = Trajectory(
         fps=float(meta.get("fps", 0)), robot=str(meta.get("robot", "")), joint_names=names,
         base_position=rows[:, 1:4], base_orientation=rows[:, 4:8], joint_positions=rows[:, 8:8 + j],
-        joint_velocities=rows[:, 8 + j:8 + 2 * j], com=rows[:, 8 + 2 * j:11 + 2 * j], zmp=rows[:, 11 + 2 * j:13 + 2 * j],
-        support_polygon=np.array(meta.get("support_polygon", np.zeros((0, 2)))), metadata=meta.get("metadata", {}))
+        joint_velocities=rows[:, 8 + j:8 + 2 * j], com=rows[:, 8 + 2 * j:11 + 2 * j],
+        zmp=rows[:, 11 + 2 * j:13 + 2 * j],
+        support_polygon=np.array(meta.get("support_polygon", np.zeros((0, 2)))),
+        metadata=meta.get("metadata", {}))
     _check(traj, path)
     return traj
 

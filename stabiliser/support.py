@@ -48,7 +48,8 @@ def halfplanes(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Signed distance (N,) of points (N, 2) to the polygon boundary: positive inside, negative outside (m)."""
+    """Signed distance (N,) of points (N, 2) to the polygon boundary: positive inside, negative
+    outside (m)."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))[:, :2]
     a = polygon
     b = np.roll(polygon, -1, axis=0)

@@ -22,7 +22,8 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 
-def sole_generators(rotation: np.ndarray, translation: np.ndarray, corners: np.ndarray, friction: float) -> np.ndarray:
+def sole_generators(rotation: np.ndarray, translation: np.ndarray, corners: np.ndarray,
+                    friction: float) -> np.ndarray:
     """Wrench generators (16, 6) of one sole: corner forces on the friction-pyramid edges.
 
     Args:
@@ -81,7 +82,8 @@ def feet_wrench_cone(placements: list[tuple[np.ndarray, np.ndarray]], corners: l
         corners: per sole (4, 3) rectangle corners in its frame, m.
         friction: Coulomb coefficient mu assumed by the planner (below the real one, for margin).
     """
-    gens = np.vstack([sole_generators(r, t, c, friction) for (r, t), c in zip(placements, corners, strict=True)])
+    gens = np.vstack([sole_generators(r, t, c, friction)
+                      for (r, t), c in zip(placements, corners, strict=True)])
     return cone_faces(gens)
 
 

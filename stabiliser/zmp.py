@@ -46,7 +46,8 @@ def lipm_zmp(com: np.ndarray, com_acc: np.ndarray, z_ground: float = 0.0, variab
     return com[:, :2] - com_acc[:, :2] / w2[:, None]
 
 
-def contact_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+def contact_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray,
+                   a: np.ndarray) -> np.ndarray:
     """Ground wrench (6,) [f, n] at the world origin, world frame (N, N m), for motion (q, v, a)."""
     tau = pin.rnea(model, data, q, v, a)
     world = data.liMi[1].act(pin.Force(tau[:6]))  # root joint: liMi is its world placement
@@ -68,7 +69,8 @@ def multibody_zmp(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
 
 
 def linearised_wrench(model: pin.Model, data: pin.Data, q: np.ndarray, v_prev: np.ndarray, dt: float,
-                      v_guess: np.ndarray | None = None, torque_joints: np.ndarray | None = None) -> LinearisedWrench:
+                      v_guess: np.ndarray | None = None,
+                      torque_joints: np.ndarray | None = None) -> LinearisedWrench:
     """The ground wrench of frame k as an affine function of the velocity chosen there: ``W v + w0``.
 
     The velocity ``v`` (nv,) chosen at configuration ``q`` (frame k) sets that frame's central

@@ -415,7 +415,8 @@ def _fuzz_source() -> bytes:
         lines = text.splitlines()
         cut = lines.index("MOTION")
         # keep the hierarchy and 12 frames, so each example parses quickly
-        return ("\n".join(lines[:cut] + ["MOTION", "Frames: 12", lines[cut + 2]] + lines[cut + 3: cut + 15]) + "\n").encode()
+        return ("\n".join(lines[:cut] + ["MOTION", "Frames: 12", lines[cut + 2]] + lines[cut + 3: cut + 15])
+                + "\n").encode()
     return format_bvh(standing_clip(n=12)).encode()
 
 

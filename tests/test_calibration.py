@@ -6,9 +6,9 @@ from scipy.spatial.transform import Rotation
 
 from ik.robot import load_robot
 from retarget.calibration import anatomical_rotations, find_tpose_frame, reference_frames, resolve_reference
+from retarget.conversion import map_motion
 from retarget.errors import InputError
 from retarget.motion import HumanMotion
-from retarget.conversion import map_motion
 from tests.conftest import DATA, require
 
 # a person standing in the neutral posture, z up, facing +x (proximal joint positions, m)

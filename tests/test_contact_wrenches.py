@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 from ik.contact_wrenches import splitter_for
+from ik.errors import ProfileError
 from ik.robot import load_robot
 from ik.torque_limits import torque_limits, urdf_efforts
-from ik.errors import ProfileError
 from stabiliser.sole_contact import cop_margin
 
 

@@ -6,8 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from retarget.exporters.model import check_trajectory, configurations, joint_order, resolve_model
 from retarget.errors import InputError, OptionError, ProfileError
+from retarget.exporters.model import check_trajectory, configurations, joint_order, resolve_model
 from tests.conftest import REPO
 from tests.test_exporters_bodies import smooth_trajectory
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import retarget.exporters
-from retarget.exporters.registry import Format, export, export_file, format_names, get_format, register
 from retarget.errors import InputError, OptionError
+from retarget.exporters.registry import Format, export, export_file, format_names, get_format, register
 from tests.test_exporters_bodies import smooth_trajectory
 
 

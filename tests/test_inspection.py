@@ -1,8 +1,8 @@
 """retarget.inspection and retarget.cli.summary: what `inspect` and `convert` print."""
 
 import retarget
-from retarget.inspection import describe, format_description
 from retarget.cli.summary import format_summary
+from retarget.inspection import describe, format_description
 from tests.conftest import REPO
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"

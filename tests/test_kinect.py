@@ -209,7 +209,8 @@ def _load_text(tmp: Path, text: str) -> None:
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(0, len(SOURCE)),
        edits=st.lists(st.tuples(st.integers(0, len(SOURCE) - 1),
-                                st.sampled_from(["", ",", "0", "-", ".", "e", "nan", "inf", "\n", "9e99", "x"])),
+                                st.sampled_from(["", ",", "0", "-", ".", "e", "nan", "inf", "\n", "9e99",
+                                                 "x"])),
                       max_size=4))
 def test_fuzz_csv(tmp_path, cut, edits):
     text = SOURCE

@@ -32,7 +32,8 @@ def test_joint_velocity_limit_reaches_the_position_limits_within_a_frame():
 
 def test_wrench_constraint_is_the_rows_on_the_linearised_wrench():
     rng = np.random.default_rng(0)
-    rows, slope, constant, offset = rng.normal(size=(4, 6)), rng.normal(size=(6, 9)), rng.normal(size=6), rng.normal(size=9)
+    rows, slope, constant, offset = (rng.normal(size=(4, 6)), rng.normal(size=(6, 9)), rng.normal(size=6),
+                                     rng.normal(size=9))
     c = wrench_constraint(rows, LinearisedWrench(slope, constant), offset)
     v = rng.normal(size=9)
     assert c.G @ v - c.h == pytest.approx(rows @ (slope @ (v + offset) + constant))
@@ -43,7 +44,8 @@ def test_zmp_limit_margin_is_the_distance_inside_the_polygon():
     limit = ZmpLimit(normals, offsets, np.zeros((0, 2)), np.zeros(0))
     for p in ([0.0, 0.0], [0.05, -0.02], [0.3, 0.0]):
         wrench = np.array([0.0, 0.0, 100.0, 100.0 * p[1], -100.0 * p[0], 0.0])   # ZMP at p
-        assert limit.margin_of(wrench, 0.02) == pytest.approx(float(signed_distance(np.array([p]), SQUARE)[0]))
+        assert limit.margin_of(wrench, 0.02) == pytest.approx(
+            float(signed_distance(np.array([p]), SQUARE)[0]))
         assert bool(np.all(limit.rows(0.0) @ wrench <= 1e-9)) == (np.abs(p).max() <= 0.1)
 
 
@@ -52,4 +54,5 @@ def test_friction_limit_excess_is_the_normalised_violation():
     limit = FrictionLimit(rows)
     for wrench in (np.array([10.0, 0.0, 100.0, 0, 0, 1.0]), np.array([90.0, 0.0, 100.0, 0, 0, 0.0])):
         assert limit.excess(wrench) == pytest.approx(normalised_violation(rows, wrench))
-    assert limit.excess(np.array([90.0, 0.0, 100.0, 0, 0, 0.0])) > 0 > limit.excess(np.array([1.0, 0, 100.0, 0, 0, 0]))
+    assert (limit.excess(np.array([90.0, 0.0, 100.0, 0, 0, 0.0]))
+            > 0 > limit.excess(np.array([1.0, 0, 100.0, 0, 0, 0])))

@@ -38,12 +38,14 @@ def test_spooled_quantiles_equal_numpy():
 def test_trajectory_writer_writes_what_save_writes(tmp_path):
     rng = np.random.default_rng(1)
     n, j = 500, 4
-    traj = Trajectory(100.0, "talos", [f"j{i}" for i in range(j)], *(rng.normal(size=(n, w)) for w in (3, 4, j, j, 3, 2)),
+    traj = Trajectory(100.0, "talos", [f"j{i}" for i in range(j)],
+                      *(rng.normal(size=(n, w)) for w in (3, 4, j, j, 3, 2)),
                       support_polygon=rng.normal(size=(4, 2)), metadata={"summary": {"frames": n}})
     traj.save(tmp_path / "whole.npz")
     writer = TrajectoryWriter(tmp_path / "parts.npz", 100.0, "talos", traj.joint_names)
     for a in range(0, n, 37):
-        for name in ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp"):
+        for name in ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com",
+                     "zmp"):
             writer.append(name, getattr(traj, name)[a:a + 37])
     writer.finish(traj.support_polygon, traj.metadata)
     assert (tmp_path / "whole.npz").read_bytes() == (tmp_path / "parts.npz").read_bytes()
@@ -77,7 +79,8 @@ def test_streamed_reader_overrides_and_looped_file(tmp_path):
     n = once.n_frames
     again = load_bvh(looped)
     assert again.n_frames == 3 * n
-    assert np.allclose(again.positions[n:2 * n][::-1] - again.positions[n - 1], once.positions - once.positions[-1], atol=1e-9)
+    assert np.allclose(again.positions[n:2 * n][::-1] - again.positions[n - 1],
+                       once.positions - once.positions[-1], atol=1e-9)
 
 
 def test_streamed_reader_errors_match_load_bvh(tmp_path):
@@ -119,7 +122,8 @@ def _flat(d, prefix=""):
 
 @needs_data
 @pytest.mark.parametrize("stabilise", [True, False])
-@pytest.mark.parametrize("name", ["mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh", "mocap/cmu/fairmotion_01_01.bvh"])
+@pytest.mark.parametrize("name", ["mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh",
+                                  "mocap/cmu/fairmotion_01_01.bvh"])
 def test_convert_file_equals_convert(tmp_path, name, stabilise):
     """Small chunks (every stage crosses chunk boundaries): the same trajectory and summary."""
     from retarget import load_motion
@@ -144,4 +148,5 @@ def test_convert_file_equals_convert(tmp_path, name, stabilise):
         else:
             assert sp[key] == value, key
     meta = json.loads(json.dumps(whole.metadata, default=str))
-    assert {k: v for k, v in parts.metadata.items() if k != "summary"} == {k: v for k, v in meta.items() if k != "summary"}
+    assert ({k: v for k, v in parts.metadata.items() if k != "summary"}
+            == {k: v for k, v in meta.items() if k != "summary"})

@@ -14,9 +14,9 @@ from retarget.readers.mvnx import load_mvnx, parse_mvnx
 
 PATH = Path(__file__).resolve().parents[2] / "shared" / "data" / "trackers" / "xsens_mvnx" / "test_mocap.mvnx"
 LABELS = [
-    "Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head", "RightShoulder", "RightUpperArm", "RightForeArm", "RightHand",
-    "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand", "RightUpperLeg", "RightLowerLeg", "RightFoot",
-    "RightToe", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToe",
+    "Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head", "RightShoulder", "RightUpperArm", "RightForeArm",
+    "RightHand", "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand", "RightUpperLeg", "RightLowerLeg",
+    "RightFoot", "RightToe", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToe",
 ]
 
 
@@ -41,7 +41,8 @@ def test_real_file():
     assert not m.valid[:, m.index("left_shank")].any() and m.valid[:, m.index("chest")].all()
     left = m.position("left_thigh")[0] - m.position("right_thigh")[0]
     assert left[1] > 0.1 and abs(left[0]) < 1e-9
-    for seg, child in (("left_upper_arm", "left_forearm"), ("right_forearm", "right_hand"), ("chest", "neck")):
+    for seg, child in (("left_upper_arm", "left_forearm"), ("right_forearm", "right_hand"),
+                       ("chest", "neck")):
         d = np.linalg.norm(m.position(seg) - m.position(child), axis=1)
         assert d.std() < 1e-3
 
@@ -65,8 +66,9 @@ def synthetic(frames: list[dict] | None = None, frame_rate: str = "60", sensors:
     pos = []
     for label in LABELS:
         side = 0.15 if label.startswith("Left") else -0.15 if label.startswith("Right") else 0.0
-        height = z.get(label, {"Shoulder": 1.45, "UpperArm": 1.45, "ForeArm": 1.15, "Hand": 0.9, "UpperLeg": 0.95,
-                               "LowerLeg": 0.5, "Foot": 0.08, "Toe": 0.02}.get(label.replace("Left", "").replace("Right", ""), 1.0))
+        height = z.get(label, {"Shoulder": 1.45, "UpperArm": 1.45, "ForeArm": 1.15, "Hand": 0.9,
+                               "UpperLeg": 0.95, "LowerLeg": 0.5, "Foot": 0.08, "Toe": 0.02}
+                               .get(label.replace("Left", "").replace("Right", ""), 1.0))
         forward = 0.12 if label.endswith("Toe") else 0.0
         pos += [forward, side, height]
     ori = [1.0, 0.0, 0.0, 0.0] * len(LABELS)
@@ -83,8 +85,10 @@ def synthetic(frames: list[dict] | None = None, frame_rate: str = "60", sensors:
         f'<segment label="{lab}" id="{i + 1}"><points><point label="p"><pos_b>0 0 0</pos_b></point>'
         + ('<point label="pTopOfHead"><pos_b>0 0 0.17</pos_b></point>' if lab == "Head" else "")
         + "</points></segment>" for i, lab in enumerate(LABELS))
-    sens = "<sensors>" + "".join(f'<sensor label="{s}"/>' for s in ("Pelvis", "T8", "LeftUpperLeg", "RightFoot")) + "</sensors>"
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n<mvnx xmlns="http://www.xsens.com/mvn/mvnx" version="4">\n'
+    sens = "<sensors>" + "".join(f'<sensor label="{s}"/>'
+                                 for s in ("Pelvis", "T8", "LeftUpperLeg", "RightFoot")) + "</sensors>"
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<mvnx xmlns="http://www.xsens.com/mvn/mvnx" version="4">\n'
             f'<subject label="s" frameRate="{frame_rate}" segmentCount="23" configuration="FullBody">\n'
             f"<segments>{segs}</segments>{sens if sensors else ''}\n<frames>\n" + "\n".join(body)
             + "\n</frames></subject></mvnx>\n")

@@ -18,7 +18,8 @@ from stabiliser.errors import OptionError
 from tests.conftest import DATA, converted, require
 
 needs_native = pytest.mark.skipif(ik.native.balance_module() is None,
-                                  reason=f"compiled balance step unavailable: {ik.native.unavailable_reason()}")
+                                  reason="compiled balance step unavailable: "
+                                         f"{ik.native.unavailable_reason()}")
 
 
 def test_built_where_a_compiler_exists():

@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 
 from ik.robot import load_robot
-from retarget.errors import OptionError
 from retarget.conversion import STEPPING_MESSAGE, convert, map_motion
+from retarget.errors import OptionError
 from stabiliser.support import signed_distance
 from tests.conftest import DATA, UPPER_BODY_CLIPS, converted, real_clips
 

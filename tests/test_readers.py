@@ -84,7 +84,8 @@ def test_overrides(tmp_path):
     doubled = load_motion(path, unit=2 * UNIT_SCALES["cmu"])
     assert doubled.info["height_m"] == pytest.approx(2 * ref.info["height_m"], rel=1e-6)
     mapping = tmp_path / "map.json"
-    mapping.write_text('{"pelvis": "Hips", "chest": "Chest", "left_thigh": "LeftHip", "right_thigh": "RightHip"}')
+    mapping.write_text('{"pelvis": "Hips", "chest": "Chest", '
+                       '"left_thigh": "LeftHip", "right_thigh": "RightHip"}')
     mapped = load_motion(path, mapping=mapping)
     assert mapped.segments == ("pelvis", "chest", "left_thigh", "right_thigh")
     kinect = load_motion(data("trackers/kinect_v2/Ges01_wavehand.csv"), convention="cmu", level=False)
@@ -178,7 +179,8 @@ def _raw(positions: np.ndarray, segs: tuple[str, ...]) -> RawCapture:
 
 
 def test_finish_motion_heading_and_chirality():
-    segs = ("pelvis", "chest", "left_thigh", "left_foot", "left_toes", "right_thigh", "right_foot", "right_toes")
+    segs = ("pelvis", "chest", "left_thigh", "left_foot", "left_toes", "right_thigh", "right_foot",
+            "right_toes")
     # Z-up figure facing +y (its left is -x), 2 m away from the origin
     base = np.array([[0, 0, 1.0], [0, 0, 1.3], [-0.1, 0, 0.95], [-0.1, 0, 0.08], [-0.1, 0.12, 0.02],
                      [0.1, 0, 0.95], [0.1, 0, 0.08], [0.1, 0.12, 0.02]]) + [2.0, 1.0, 0.5]

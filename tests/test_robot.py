@@ -69,7 +69,8 @@ def test_straight_limbs_at_neutral():
         data = robot.model.createData()
         pin.forwardKinematics(robot.model, data, robot.q_neutral)
         lm = robot.profile.landmarks
-        p = [data.oMi[robot.model.getJointId(lm[f"left_{k}"])].translation for k in ("shoulder", "elbow", "wrist")]
+        p = [data.oMi[robot.model.getJointId(lm[f"left_{k}"])].translation
+             for k in ("shoulder", "elbow", "wrist")]
         u, v = p[1] - p[0], p[2] - p[1]
         assert u @ v / np.linalg.norm(u) / np.linalg.norm(v) > 0.999  # G1: a 2 mm lateral offset remains
 

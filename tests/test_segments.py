@@ -26,8 +26,8 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
 def standing(n: int = 30, fps: float = 50.0) -> HumanMotion:
     """A still figure (already normalised: z up, ground 0, facing +x, pelvis over the origin)."""
-    segs = ("pelvis", "chest", "neck", "head", "left_upper_arm", "right_upper_arm", "left_thigh", "left_shank",
-            "left_foot", "left_toes", "right_thigh", "right_shank", "right_foot", "right_toes")
+    segs = ("pelvis", "chest", "neck", "head", "left_upper_arm", "right_upper_arm", "left_thigh",
+            "left_shank", "left_foot", "left_toes", "right_thigh", "right_shank", "right_foot", "right_toes")
     base = {"pelvis": (0, 0, 0.95), "chest": (0, 0, 1.2), "neck": (0, 0, 1.45), "head": (0, 0, 1.55),
             "left_upper_arm": (0, 0.18, 1.42), "right_upper_arm": (0, -0.18, 1.42),
             "left_thigh": (0, 0.09, 0.9), "left_shank": (0, 0.09, 0.48), "left_foot": (0, 0.09, 0.07),
@@ -50,7 +50,8 @@ def assert_same(a: HumanMotion, b: HumanMotion, atol: float = 1e-12):
     assert np.array_equal(a.valid, b.valid)
 
 
-@pytest.mark.parametrize("writer, reader", [(save_motion_csv, load_segments_csv), (save_motion_npz, load_segments_npz)])
+@pytest.mark.parametrize("writer, reader", [(save_motion_csv, load_segments_csv),
+                                            (save_motion_npz, load_segments_npz)])
 def test_round_trip_synthetic(tmp_path, writer, reader):
     m = standing()
     path = writer(tmp_path / "out" / "m.dat", m)
@@ -60,7 +61,8 @@ def test_round_trip_synthetic(tmp_path, writer, reader):
     assert sorted(p.name for p in path.parent.iterdir()) == ["m.dat"]  # atomic: no temporary left
 
 
-@pytest.mark.parametrize("rel", ["mocap/bandai/dataset-2_walk_normal_001.bvh", "trackers/kinect_v2/Ges05_demopoint.csv",
+@pytest.mark.parametrize("rel", ["mocap/bandai/dataset-2_walk_normal_001.bvh",
+                                 "trackers/kinect_v2/Ges05_demopoint.csv",
                                  "trackers/xsens_mvnx/test_mocap.mvnx"])
 def test_round_trip_real(tmp_path, rel):
     path = DATA / rel
@@ -160,7 +162,8 @@ def test_bad_npz_files(tmp_path):
     path.write_bytes(b"PK\x03\x04 not really a zip")
     with pytest.raises(InputError, match="not a readable NPZ"):
         load_segments_npz(path)
-    np.savez(path, fps=50.0, segments=np.array(m.segments), positions=m.positions, orientations=m.orientations)
+    np.savez(path, fps=50.0, segments=np.array(m.segments), positions=m.positions,
+             orientations=m.orientations)
     with pytest.raises(InputError, match="missing arrays valid"):
         load_segments_npz(path)
     np.savez(path, fps=50.0, segments=np.array(m.segments), positions=m.positions[:, :3],
@@ -177,8 +180,8 @@ def test_bad_npz_files(tmp_path):
              valid=m.valid)
     with pytest.raises(InputError, match="frame 2: non-finite pose of valid segment chest"):
         load_segments_npz(path)
-    np.savez(path, fps=-1.0, segments=np.array(m.segments), positions=m.positions, orientations=m.orientations,
-             valid=m.valid)
+    np.savez(path, fps=-1.0, segments=np.array(m.segments), positions=m.positions,
+             orientations=m.orientations, valid=m.valid)
     with pytest.raises(InputError, match="fps must be positive"):
         load_segments_npz(path)
 
@@ -187,8 +190,8 @@ def test_npz_segment_order_is_canonicalised(tmp_path):
     m = standing(n=5)
     order = list(range(len(m.segments)))[::-1]
     path = tmp_path / "m.npz"
-    np.savez(path, fps=50.0, segments=np.array([m.segments[j] for j in order]), positions=m.positions[:, order],
-             orientations=m.orientations[:, order], valid=m.valid[:, order])
+    np.savez(path, fps=50.0, segments=np.array([m.segments[j] for j in order]),
+             positions=m.positions[:, order], orientations=m.orientations[:, order], valid=m.valid[:, order])
     assert_same(load_segments_npz(path), m)
 
 
@@ -207,8 +210,8 @@ def _load_text(tmp: Path, text: str) -> None:
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(len(CSV_HEADER), len(SOURCE)),
        edits=st.lists(st.tuples(st.integers(0, len(SOURCE) - 1),
-                                st.sampled_from(["", ",", "0", "-", ".", "e", "nan", "inf", "\n", "x", "1e999",
-                                                 "pelvis", "chest", "99999"])), max_size=5))
+                                st.sampled_from(["", ",", "0", "-", ".", "e", "nan", "inf", "\n", "x",
+                                                 "1e999", "pelvis", "chest", "99999"])), max_size=5))
 def test_fuzz_csv(tmp_path, cut, edits):
     text = SOURCE
     for pos, repl in edits:

@@ -39,13 +39,14 @@ def bvh_joint_names(path: Path) -> list[str]:
 
 
 BANDAI = [
-    "joint_Root", "Hips", "Spine", "Chest", "Neck", "Head", "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
-    "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R", "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L",
-    "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
+    "joint_Root", "Hips", "Spine", "Chest", "Neck", "Head",
+    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",
+    "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L", "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R",
 ]
 MIXAMO_BASE = [
     "Hips", "Spine", "Spine1", "Spine2", "Neck", "Head", "HeadTop_End",
-    "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand",
+    "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand",
+    "RightShoulder", "RightArm", "RightForeArm", "RightHand",
     "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "LeftToe_End",
     "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "RightToe_End",
 ]
@@ -56,13 +57,15 @@ LAFAN1 = [
 ]
 XSENS_BVH = [
     "Hips", "Chest", "Chest2", "Chest3", "Chest4", "Neck", "Head",
-    "RightCollar", "RightShoulder", "RightElbow", "RightWrist", "LeftCollar", "LeftShoulder", "LeftElbow",
-    "LeftWrist", "RightHip", "RightKnee", "RightAnkle", "RightToe", "LeftHip", "LeftKnee", "LeftAnkle", "LeftToe",
+    "RightCollar", "RightShoulder", "RightElbow", "RightWrist",
+    "LeftCollar", "LeftShoulder", "LeftElbow", "LeftWrist",
+    "RightHip", "RightKnee", "RightAnkle", "RightToe",
+    "LeftHip", "LeftKnee", "LeftAnkle", "LeftToe",
 ]
 MVNX = [
-    "Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head", "RightShoulder", "RightUpperArm", "RightForeArm", "RightHand",
-    "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand", "RightUpperLeg", "RightLowerLeg", "RightFoot",
-    "RightToe", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToe",
+    "Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head", "RightShoulder", "RightUpperArm", "RightForeArm",
+    "RightHand", "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand", "RightUpperLeg", "RightLowerLeg",
+    "RightFoot", "RightToe", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToe",
 ]
 
 
@@ -124,7 +127,8 @@ def test_namespace_and_case_are_ignored():
     ("mocap/cmu/fairmotion_01_01.bvh", "motionbuilder",
      {"pelvis": "Hips", "chest": "Spine", "neck": "Neck1", "left_clavicle": "LeftShoulder",
       "left_upper_arm": "LeftArm", "left_forearm": "LeftForeArm", "left_hand": "LeftHand",
-      "left_thigh": "LeftUpLeg", "left_shank": "LeftLeg", "left_foot": "LeftFoot", "left_toes": "LeftToeBase"}),
+      "left_thigh": "LeftUpLeg", "left_shank": "LeftLeg", "left_foot": "LeftFoot",
+      "left_toes": "LeftToeBase"}),
     ("mocap/bandai/dataset-1_bow_normal_001.bvh", "bandai", {"pelvis": "Hips", "chest": "Chest"}),
 ])
 def test_real_files(rel, variant, expect):

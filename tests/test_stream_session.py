@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 import retarget
-from stabiliser.support import signed_distance
 from ik.dynamics import trajectory_zmp
 from retarget.stream.session import StreamingRetargeter, TrackerFrame
+from stabiliser.support import signed_distance
 from tests.conftest import DATA, require
 
 CLIP = "mocap/bandai/dataset-2_wave-right-hand_normal_001.bvh"

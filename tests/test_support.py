@@ -7,7 +7,8 @@ from stabiliser.support import convex_hull, polygon_centre, signed_distance, sup
 
 
 def rect(cx, cy, hx, hy):
-    return np.array([[cx - hx, cy - hy, 0], [cx + hx, cy - hy, 0], [cx + hx, cy + hy, 0], [cx - hx, cy + hy, 0]])
+    return np.array([[cx - hx, cy - hy, 0], [cx + hx, cy - hy, 0],
+                     [cx + hx, cy + hy, 0], [cx - hx, cy + hy, 0]])
 
 
 def test_two_feet_side_by_side():

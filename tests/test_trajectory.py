@@ -13,8 +13,9 @@ def sample_trajectory(n=20, j=4):
     quat = rng.normal(size=(n, 4))
     quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     return Trajectory(
-        fps=30.0, robot="talos", joint_names=[f"j{i}" for i in range(j)], base_position=rng.normal(size=(n, 3)),
-        base_orientation=quat, joint_positions=rng.normal(size=(n, j)), joint_velocities=rng.normal(size=(n, j)),
+        fps=30.0, robot="talos", joint_names=[f"j{i}" for i in range(j)],
+        base_position=rng.normal(size=(n, 3)), base_orientation=quat,
+        joint_positions=rng.normal(size=(n, j)), joint_velocities=rng.normal(size=(n, j)),
         com=rng.normal(size=(n, 3)), zmp=rng.normal(size=(n, 2)), support_polygon=rng.normal(size=(5, 2)),
         metadata={"source": "x.bvh", "options": {"solver": "qp"}, "summary": {"frames": n}})
 

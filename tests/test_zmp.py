@@ -28,7 +28,8 @@ def test_lipm_relation():
     com = np.array([[0.1, 0.0, 0.9]])
     acc = np.array([[1.0, -0.5, 0.0]])
     assert lipm_zmp(com, acc)[0] == pytest.approx([0.1 - 0.9 / 9.81, 0.5 * 0.9 / 9.81])
-    assert lipm_zmp(com, np.array([[1.0, 0.0, 1.0]]), variable_height=True)[0, 0] == pytest.approx(0.1 - 0.9 / 10.81)
+    assert (lipm_zmp(com, np.array([[1.0, 0.0, 1.0]]), variable_height=True)[0, 0]
+            == pytest.approx(0.1 - 0.9 / 10.81))
 
 
 def test_multibody_matches_lipm_for_a_translating_robot(talos):

@@ -43,7 +43,8 @@ class NativeBalanceStep:
     def __init__(self, module: ModuleType, model: pin.Model, params: BalanceParameters, q_start: np.ndarray,
                  base_orientation: np.ndarray):
         self.model = model
-        self._core = module.BalanceCore(model, compiled_parameters(module, params), np.array(q_start, dtype=float),
+        self._core = module.BalanceCore(model, compiled_parameters(module, params),
+                                        np.array(q_start, dtype=float),
                                         np.asarray(base_orientation, dtype=float))
 
     @property

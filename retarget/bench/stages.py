@@ -118,7 +118,8 @@ def stream_latency(clip: str | Path, robot_name: str = "talos", rate: float = 1.
     ready = threading.Event()
     out: dict = {}
     server = threading.Thread(target=lambda: out.setdefault("report", serve(
-        session, f"udp://127.0.0.1:{rx}", f"udp://127.0.0.1:{tx}", idle_timeout=2.0, ready=ready.set)))
+        session, f"udp://127.0.0.1:{rx}", f"udp://127.0.0.1:{tx}", idle_timeout=2.0, ready=ready.set,
+        first_timeout=60.0)))
     server.start()
     ready.wait(10)
     # the tracker replays from its own process, as a real one would: a replay thread here would share

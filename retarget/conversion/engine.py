@@ -86,7 +86,8 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     lead_pos = np.tile(robot.q_standing[:3], (n_lead, 1))
     errors = SpooledFidelityErrors() if spool else FidelityErrors()
     sink = make_sink(n_total)
-    ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks), errors)
+    ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks),
+                              errors)
     balancer = ChunkedBalance(robot, fps, opts, progress, n_total)
     stage = "balance" if opts.stabilise else "kinematic"
 
@@ -119,9 +120,11 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     clock["evaluate"] += time.perf_counter() - mark
     tracker = balancer.tracker
     relaxed, shortfalls = (tracker.relaxed_frames, tracker.margin_shortfalls) if opts.stabilise else (0, 0)
-    summary = ev.builder.summary(limiter.limited_frames.copy(), time.perf_counter() - started, n_lead, relaxed)
-    summary.update({"stage_seconds": clock, "zmp_margin_shortfall_frames": shortfalls, "warnings": mapper.warnings,
-                    "held_chains": mapper.held, "stepping": mapper.stepping, "dropped_leading_frames": drop})
+    summary = ev.builder.summary(limiter.limited_frames.copy(), time.perf_counter() - started, n_lead,
+                                 relaxed)
+    summary.update({"stage_seconds": clock, "zmp_margin_shortfall_frames": shortfalls,
+                    "warnings": mapper.warnings, "held_chains": mapper.held, "stepping": mapper.stepping,
+                    "dropped_leading_frames": drop})
     metadata = {"source": source.source, "tool": "humanoid-retarget", "tool_version": __version__,
                 "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
                 "calibration_frame": ref, "summary": summary}
@@ -131,7 +134,8 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     return result, summary
 
 
-def _filler(source: MotionSource, mapper: TargetMapper, buffer: ClipBuffer, drop: int, n_clip: int, clock: dict):
+def _filler(source: MotionSource, mapper: TargetMapper, buffer: ClipBuffer, drop: int, n_clip: int,
+            clock: dict):
     """``fill(stop)``: map source chunks into the buffer until it holds clip frames up to ``stop``
     (clip frames: the source's after the ``drop`` leading ones)."""
     chunks = source.chunks()
@@ -182,8 +186,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Progres
     def make_sink(n: int) -> MemorySink:
         return MemorySink(motion.fps, rob.name, list(rob.joint_names), n)
 
-    traj, _ = run_conversion(InMemorySource(motion, chunk), make_sink, rob, opts, chunk, progress, clock=clock,
-                             started=started)
+    traj, _ = run_conversion(InMemorySource(motion, chunk), make_sink, rob, opts, chunk, progress,
+                             clock=clock, started=started)
     return traj
 
 
@@ -195,7 +199,8 @@ def streamable(path: str | Path, options: dict[str, Any]) -> bool:
 
 def convert_file(path: str | Path, output: str | Path, robot: str | Robot = "talos", urdf: str | None = None,
                  profile: str | None = None, overrides: dict[str, Any] | None = None,
-                 chunk_frames: int = CHUNK_FRAMES, progress: Progress | None = None, **options: Any) -> dict[str, Any]:
+                 chunk_frames: int = CHUNK_FRAMES, progress: Progress | None = None,
+                 **options: Any) -> dict[str, Any]:
     """Convert a capture file into a trajectory NPZ, in memory that does not grow with the clip.
 
     A BVH file is read in chunks (:func:`retarget.readers.bvh_stream.open_bvh`) and the trajectory
@@ -225,8 +230,8 @@ def convert_file(path: str | Path, output: str | Path, robot: str | Robot = "tal
     with open_bvh(path, chunk=chunk, **overrides) as stream:
         writer = TrajectoryWriter(output, stream.fps, rob.name, list(rob.joint_names))
         try:
-            _, summary = run_conversion(stream, lambda n: writer, rob, opts, chunk, progress, spool=True, clock=clock,
-                                        started=started)
+            _, summary = run_conversion(stream, lambda n: writer, rob, opts, chunk, progress, spool=True,
+                                        clock=clock, started=started)
         except BaseException:
             writer.close()
             raise

@@ -42,7 +42,8 @@ def landmarks_and_soles(model: pin.Model, configurations: np.ndarray, landmark_i
     m = len(configurations)
     frames = [(model.frames[f].parentJoint, model.frames[f].placement) for f in soles]
     rotations, positions = np.empty((len(soles), m, 3, 3)), np.empty((len(soles), m, 3))
-    placed = fidelity.joint_placements(model, configurations, list(landmark_ids.values()) + [j for j, _ in frames])
+    placed = fidelity.joint_placements(model, configurations,
+                                       list(landmark_ids.values()) + [j for j, _ in frames])
     if placed is not None:
         rots, trans = placed
         points = {lm: trans[jid] for lm, jid in landmark_ids.items()}
@@ -74,7 +75,8 @@ class TrajectoryEvaluation:
 
     def __init__(self, robot: Robot, fps: float, n: int, n_lead: int, n_clip: int, chunk: int, sink,
                  landmarks: list[str], errors):
-        self.robot, self.fps, self.n, self.n_lead, self.n_clip, self.sink = robot, fps, n, n_lead, n_clip, sink
+        self.robot, self.fps, self.n, self.n_lead, self.n_clip, self.sink = (
+            robot, fps, n, n_lead, n_clip, sink)
         self.landmarks, self.errors = landmarks, errors
         self.bounds = chunk_bounds(n, chunk)
         self.pending = np.zeros((0, robot.model.nq))      # configurations from frame q_start on
@@ -117,10 +119,12 @@ class TrajectoryEvaluation:
         inner = configurations[a - lo:b - lo]
         zmp, com = zmp[a - lo:b - lo], com[a - lo:b - lo]
         joint_velocities = v[a - lo:b - lo][:, robot.idx_v]
-        wrenches, torques, levels = self.splitter.split_trajectory(inner, v[a - lo:b - lo], acc[a - lo:b - lo])
+        wrenches, torques, levels = self.splitter.split_trajectory(inner, v[a - lo:b - lo],
+                                                                   acc[a - lo:b - lo])
         for name, rows in (("base_position", inner[:, :3]), ("base_orientation", inner[:, 3:7]),
                            ("joint_positions", inner[:, robot.idx_q]), ("joint_velocities", joint_velocities),
-                           ("com", com), ("zmp", zmp), ("contact_wrenches", wrenches), ("joint_torques", torques)):
+                           ("com", com), ("zmp", zmp), ("contact_wrenches", wrenches),
+                           ("joint_torques", torques)):
             self.sink.append(name, rows)
         points, rotations, positions = landmarks_and_soles(robot.model, inner, self.landmark_ids, self.soles)
         c_lo, c_hi = max(a, self.n_lead), min(b, self.n_lead + self.n_clip)

@@ -67,7 +67,8 @@ class ConvertOptions:
             raise OptionError(f"unknown Kalman model {self.kalman_model!r} (use cv or ca)")
         if not self.lead_in >= 0:
             raise OptionError(f"lead-in must be >= 0 s, got {self.lead_in}")
-        if self.output_fps is not None and not (np.isfinite(self.output_fps) and 1.0 <= self.output_fps <= 2000.0):
+        if self.output_fps is not None and not (np.isfinite(self.output_fps)
+                                                and 1.0 <= self.output_fps <= 2000.0):
             raise OptionError(f"output fps must be between 1 and 2000, got {self.output_fps}")
         if not self.lead_out >= 0:
             raise OptionError(f"lead-out must be >= 0 s, got {self.lead_out}")
@@ -94,4 +95,5 @@ def make_options(options: dict) -> ConvertOptions:
 
 def balance_options(opts: ConvertOptions) -> BalanceOptions:
     """The balance stage's options for a conversion."""
-    return BalanceOptions(solver=opts.solver, lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
+    return BalanceOptions(solver=opts.solver,
+                          lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))

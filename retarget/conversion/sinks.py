@@ -36,7 +36,8 @@ class MemorySink:
 
     def __init__(self, fps: float, robot: str, joint_names: list[str], n_frames: int):
         self.fps, self.robot, self.joint_names = fps, robot, list(joint_names)
-        self.arrays = {name: np.empty((n_frames, *shape)) for name, shape in frame_shapes(len(self.joint_names)).items()}
+        self.arrays = {name: np.empty((n_frames, *shape))
+                       for name, shape in frame_shapes(len(self.joint_names)).items()}
         self.filled = dict.fromkeys(FRAME_ARRAYS, 0)
 
     def append(self, name: str, rows: np.ndarray) -> None:
@@ -45,8 +46,8 @@ class MemorySink:
         self.filled[name] = k + len(rows)
 
     def finish(self, support_polygon: np.ndarray, metadata: dict[str, Any]) -> Trajectory:
-        return Trajectory(fps=self.fps, robot=self.robot, joint_names=self.joint_names, support_polygon=support_polygon,
-                          metadata=metadata, **self.arrays)
+        return Trajectory(fps=self.fps, robot=self.robot, joint_names=self.joint_names,
+                          support_polygon=support_polygon, metadata=metadata, **self.arrays)
 
     def close(self) -> None:
         """Nothing to release."""

@@ -50,7 +50,8 @@ class InMemorySource:
 
     def __init__(self, motion: HumanMotion, chunk: int):
         self.motion = motion
-        self.source, self.fps, self.n_frames, self.segments = motion.source, motion.fps, motion.n_frames, motion.segments
+        self.source, self.fps, self.n_frames, self.segments = (
+            motion.source, motion.fps, motion.n_frames, motion.segments)
         self.chunk = max(int(chunk), 1)
 
     def frames(self, a: int, b: int) -> HumanMotion:

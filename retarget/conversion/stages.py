@@ -50,7 +50,8 @@ def joint_path(buffer: ClipBuffer, fill: Callable[[int], None], n_clip: int, fps
         yield item
 
 
-def _causal(window, n_clip: int, fps: float, opts: ConvertOptions, chunk: int) -> Iterator[tuple[int, np.ndarray]]:
+def _causal(window, n_clip: int, fps: float, opts: ConvertOptions,
+            chunk: int) -> Iterator[tuple[int, np.ndarray]]:
     """The causal filter over the clip, chunk by chunk (what a live stream would have seen)."""
     filt = None
     for a in range(0, n_clip, chunk):
@@ -107,14 +108,16 @@ class ChunkedBalance:
             vel = np.vstack([velocities[:1], velocities[first:]])
             rots = np.concatenate([rot[:1], rot[first:]])
             done = a + first - 1
-            report = None if self.progress is None else (lambda k: self.progress("balance", done + k, self.n_total))
+            report = (None if self.progress is None
+                      else (lambda k: self.progress("balance", done + k, self.n_total)))
             qs, _, _ = self.tracker.run(targets, vel, rots, report)
             out[first:] = qs[1:]
         self.previous = positions[-1]
         return out
 
 
-def kinematic_configurations(robot: Robot, joints: np.ndarray, base_pos: np.ndarray, base_rot: np.ndarray) -> np.ndarray:
+def kinematic_configurations(robot: Robot, joints: np.ndarray, base_pos: np.ndarray,
+                             base_rot: np.ndarray) -> np.ndarray:
     """Configurations with the base on the scaled pelvis path, lifted so the lower sole is on z = 0."""
     model = robot.model
     data = model.createData()
@@ -123,7 +126,8 @@ def kinematic_configurations(robot: Robot, joints: np.ndarray, base_pos: np.ndar
     qs[:, 3:7] = Rotation.from_matrix(base_rot).as_quat() if len(joints) else np.zeros((0, 4))
     qs[:, robot.idx_q] = joints
     corners = {side: robot.profile.soles[side].corners() for side in robot.sole_frame_ids}
-    frames = {side: (model.frames[f].parentJoint, model.frames[f].placement) for side, f in robot.sole_frame_ids.items()}
+    frames = {side: (model.frames[f].parentJoint, model.frames[f].placement)
+              for side, f in robot.sole_frame_ids.items()}
     placed = fidelity.joint_placements(model, qs, [j for j, _ in frames.values()]) if len(qs) else None
     if placed is not None:
         # all frames at once: sole corners (K, 3) in the world, the lowest one per frame

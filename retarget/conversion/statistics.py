@@ -64,7 +64,8 @@ def reference_frame(source: MotionSource, calibration: str | int) -> int:
     except (TypeError, ValueError):
         return resolve_reference(head, calibration)      # its error names the bad value
     if not 0 <= k < source.n_frames:
-        raise InputError(source.source, None, f"calibration frame {k} outside the clip (0..{source.n_frames - 1})")
+        raise InputError(source.source, None,
+                         f"calibration frame {k} outside the clip (0..{source.n_frames - 1})")
     return k
 
 
@@ -72,7 +73,8 @@ class _FeetPass:
     """Per foot segment: first valid position, largest horizontal displacement, height range."""
 
     def __init__(self, segments: tuple[str, ...]):
-        self.feet = {side: [s for s in (f"{side}_foot", f"{side}_toes") if s in segments] for side in ("left", "right")}
+        self.feet = {side: [s for s in (f"{side}_foot", f"{side}_toes") if s in segments]
+                     for side in ("left", "right")}
         self.first: dict[str, np.ndarray] = {}
         self.horizontal: dict[str, float] = {}
         self.zmax: dict[str, float] = {}

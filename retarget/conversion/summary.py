@@ -17,9 +17,9 @@ import pinocchio as pin
 from ik.robot import Robot
 from retarget import fidelity
 from retarget.files import SpooledArray, spooled_percentile
-from stabiliser.sole_contact import cop_margin
 from retarget.rotations import log3
 from retarget.trajectory import Trajectory
+from stabiliser.sole_contact import cop_margin
 from stabiliser.support import polygon_centre, signed_distance
 
 __all__ = ["FidelityErrors", "SpooledFidelityErrors", "SummaryBuilder", "sole_drift", "summarise"]
@@ -102,7 +102,8 @@ class SummaryBuilder:
             :meth:`add_contacts` gets (its torque limits and cones); None: no contact figures.
     """
 
-    def __init__(self, robot: Robot, fps: float, polygon: np.ndarray, q0: np.ndarray, errors=None, splitter=None):
+    def __init__(self, robot: Robot, fps: float, polygon: np.ndarray, q0: np.ndarray, errors=None,
+                 splitter=None):
         self.robot, self.fps, self.polygon, self.splitter = robot, fps, polygon, splitter
         self.torque_use = np.zeros(robot.n_joints)              # per joint the largest |tau| / limit
         self.torque_frames = np.zeros(robot.n_joints, dtype=int)  # per joint the frames over its limit
@@ -134,11 +135,14 @@ class SummaryBuilder:
         if errors:
             self.errors.add(errors)
         margin = signed_distance(zmp, self.polygon)
-        self.margin_min, self.margin_sum = min(self.margin_min, float(margin.min())), self.margin_sum + float(margin.sum())
+        self.margin_min, self.margin_sum = (min(self.margin_min, float(margin.min())),
+                                            self.margin_sum + float(margin.sum()))
         self.inside = self.inside and bool(np.all(margin > 0))
         dist_centre = np.linalg.norm(zmp - self.centre, axis=1)
-        self.dist_sum, self.dist_max = self.dist_sum + float(dist_centre.sum()), max(self.dist_max, float(dist_centre.max()))
-        self.pos_viol += int(np.sum((joint_positions < robot.lower - 1e-9) | (joint_positions > robot.upper + 1e-9)))
+        self.dist_sum, self.dist_max = (self.dist_sum + float(dist_centre.sum()),
+                                        max(self.dist_max, float(dist_centre.max())))
+        self.pos_viol += int(np.sum((joint_positions < robot.lower - 1e-9)
+                                    | (joint_positions > robot.upper + 1e-9)))
         self.vel_viol += int(np.sum(np.abs(joint_velocities) > robot.velocity_limit + 1e-9))
 
     def add_contacts(self, wrenches: np.ndarray, torques: np.ndarray, levels: np.ndarray) -> None:
@@ -174,7 +178,8 @@ class SummaryBuilder:
                                      "infeasible": int(self.split_levels[0])},
         }
 
-    def summary(self, limited_frames: np.ndarray, elapsed: float, n_lead: int, relaxed: int) -> dict[str, Any]:
+    def summary(self, limited_frames: np.ndarray, elapsed: float, n_lead: int,
+                relaxed: int) -> dict[str, Any]:
         """The summary dict (frames, time, soles, ZMP, limits, fidelity).
 
         Args:
@@ -192,7 +197,8 @@ class SummaryBuilder:
             "zmp_centre_distance_mean_mm": 1e3 * self.dist_sum / n,
             "zmp_centre_distance_max_mm": 1e3 * self.dist_max,
             "position_limit_violations": self.pos_viol, "velocity_limit_violations": self.vel_viol,
-            "limiter_frames": {name: int(c) for name, c in zip(self.robot.joint_names, limited_frames, strict=True) if c},
+            "limiter_frames": {name: int(c)
+                               for name, c in zip(self.robot.joint_names, limited_frames, strict=True) if c},
             "qp_relaxed_frames": relaxed,
             **self.contact_figures(),
             "fidelity": self.errors.report(),
@@ -200,7 +206,8 @@ class SummaryBuilder:
 
 
 def summarise(robot: Robot, traj: Trajectory, limited_frames: np.ndarray | None = None, elapsed: float = 0.0,
-              n_lead: int = 0, relaxed: int = 0, errors: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
+              n_lead: int = 0, relaxed: int = 0,
+              errors: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
     """The summary of a trajectory in memory (sole drift measured over its frames).
 
     Args:
@@ -217,7 +224,7 @@ def summarise(robot: Robot, traj: Trajectory, limited_frames: np.ndarray | None 
         pin.framesForwardKinematics(model, data, q)
         for i, f in enumerate(soles):
             rotations[i, k], positions[i, k] = data.oMf[f].rotation, data.oMf[f].translation
-    builder.add(traj.zmp, traj.joint_positions, traj.joint_velocities, sole_drift(builder.sole_start, rotations, positions),
-                errors)
+    builder.add(traj.zmp, traj.joint_positions, traj.joint_velocities,
+                sole_drift(builder.sole_start, rotations, positions), errors)
     limited = np.zeros(robot.n_joints, dtype=int) if limited_frames is None else limited_frames
     return builder.summary(limited, elapsed, n_lead, relaxed)

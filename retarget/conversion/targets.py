@@ -57,7 +57,8 @@ def active_chains(robot: Robot, offsets: dict, stepping: bool) -> tuple[list, di
     joints_of = {spec.name: spec.joints for spec in robot.profile.chains}
     for name, reason in held.items():
         if not reason.startswith("stepping"):
-            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: {reason}")
+            warnings.append(f"chain {name} ({', '.join(joints_of[name])}) held at the standing posture: "
+                            f"{reason}")
     return active, held, warnings
 
 
@@ -89,7 +90,8 @@ class TargetMapper:
                              | ({"pelvis"} if self.pelvis_base else set()))
         self.scale = robot.leg_length() / statistics.leg_length
         self.pelvis_at_ref = calib.position("pelvis")[0].copy()
-        self.landmarks = {lm: calib.index(seg) for lm, seg in fidelity.HUMAN_LANDMARK_SEGMENT.items() if calib.has(seg)}
+        self.landmarks = {lm: calib.index(seg)
+                          for lm, seg in fidelity.HUMAN_LANDMARK_SEGMENT.items() if calib.has(seg)}
         self.previous: dict[str, np.ndarray | None] = {c.name: None for c in self.active}
         self.at_ref: dict[str, np.ndarray] = {}
         if any(c.spec.relative for c in self.active) and ref >= source.chunk:
@@ -101,7 +103,8 @@ class TargetMapper:
         for a, part in source.chunks():
             if a + part.n_frames > self.ref:
                 angles = self._raw(part)[0]
-                self.at_ref = {c.name: angles[self.ref - a, c.joints].copy() for c in self.active if c.spec.relative}
+                self.at_ref = {c.name: angles[self.ref - a, c.joints].copy()
+                               for c in self.active if c.spec.relative}
                 break
             self._raw(part)
         self.previous = {c.name: None for c in self.active}
@@ -115,7 +118,8 @@ class TargetMapper:
         anat = anatomical_rotations(part, 0, 0, m, self.offsets, self.needed)
         for chain in self.active:
             spec = chain.spec
-            ok = part.valid[:, part.index(spec.parent_segment)] & part.valid[:, part.index(spec.child_segment)]
+            ok = (part.valid[:, part.index(spec.parent_segment)]
+                  & part.valid[:, part.index(spec.child_segment)])
             valid[:, chain.joints] = ok[:, None]
             rel = np.swapaxes(anat[spec.parent_segment], -1, -2) @ anat[spec.child_segment]
             q = decompose(rel, chain, self.previous[chain.name])
@@ -141,11 +145,13 @@ class TargetMapper:
             if chain.spec.relative:
                 if a <= self.ref < a + m and chain.name not in self.at_ref:
                     self.at_ref[chain.name] = angles[self.ref - a, chain.joints].copy()
-                angles[:, chain.joints] = self.standing[chain.joints] + (angles[:, chain.joints] - self.at_ref[chain.name])
+                angles[:, chain.joints] = (self.standing[chain.joints]
+                                           + (angles[:, chain.joints] - self.at_ref[chain.name]))
         base_pos = self.robot.q_standing[:3] + self.scale * (part.position("pelvis") - self.pelvis_at_ref)
         human = (np.stack([part.positions[:, i] for i in self.landmarks.values()], axis=1) if self.landmarks
                  else np.zeros((m, 0, 3)))
-        return {"angles": angles, "valid": valid, "base_rotation": base_rot, "base_position": base_pos, "human": human}
+        return {"angles": angles, "valid": valid, "base_rotation": base_rot, "base_position": base_pos,
+                "human": human}
 
 
 @dataclass

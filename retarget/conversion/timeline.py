@@ -69,7 +69,8 @@ class ClipBuffer:
 
     def add(self, arrays: dict[str, np.ndarray]) -> None:
         """Append the next frames (every quantity the same number of frames)."""
-        self.parts = arrays if not self.parts else {k: np.concatenate([v, arrays[k]]) for k, v in self.parts.items()}
+        self.parts = (arrays if not self.parts
+                      else {k: np.concatenate([v, arrays[k]]) for k, v in self.parts.items()})
 
     def get(self, key: str, a: int, b: int) -> np.ndarray:
         """Frames [a, b) of a quantity (a view)."""

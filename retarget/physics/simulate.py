@@ -246,8 +246,8 @@ class _Run:
         self.kp, self.kd = options.gains.gains(pm.effort_limit)
         configure_actuators(model, pm.actuator_index, self.kp, self.kd)
         damping = model.dof_damping[pm.dof_index].copy()
-        tau_ff, self.residual, self.feedforward_source = trajectory_feedforward(trajectory, robot, configurations,
-                                                                                damping)
+        tau_ff, self.residual, self.feedforward_source = trajectory_feedforward(
+            trajectory, robot, configurations, damping)
         joint_q = self.joint_q = configurations[:, 7:]
         if len(joint_q) > 1:
             joint_v = np.gradient(joint_q, 1.0 / trajectory.fps, axis=0)

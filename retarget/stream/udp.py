@@ -46,11 +46,12 @@ class ServeReport:
 
 
 def serve(session: StreamingRetargeter, listen: str, send: str, max_frames: int | None = None,
-          idle_timeout: float = 5.0, on_command=None, ready=None) -> ServeReport:
+          idle_timeout: float = 5.0, on_command=None, ready=None,
+          first_timeout: float | None = None) -> ServeReport:
     """Receive tracker frames on ``listen``, send commands to ``send``.
 
     Stops after ``max_frames`` commands, or when nothing arrives for ``idle_timeout`` seconds
-    (after the first frame; before it, it waits ``idle_timeout`` too).
+    (after the first frame; before it, it waits ``first_timeout``, default ``idle_timeout``).
 
     Args:
         on_command: optional callback(command) for every command sent (tests, logging).
@@ -64,7 +65,7 @@ def serve(session: StreamingRetargeter, listen: str, send: str, max_frames: int 
     try:
         rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)  # absorb bursts while a frame is solved
         rx.bind((host, port))
-        rx.settimeout(idle_timeout)
+        rx.settimeout(idle_timeout if first_timeout is None else first_timeout)
         if ready is not None:
             ready()
         names_sent = False
@@ -74,6 +75,7 @@ def serve(session: StreamingRetargeter, listen: str, send: str, max_frames: int 
             except TimeoutError:
                 break
             received = time.perf_counter()
+            rx.settimeout(idle_timeout)
             try:
                 frame = decode_frame(data)
             except ProtocolError:
