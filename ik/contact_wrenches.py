@@ -76,7 +76,6 @@ class ContactWrenchSplitter:
         self.idx_v = np.asarray(idx_v)
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.scale = 1.0 / self.torque_limit**2
-        self._warm: np.ndarray | None = None
 
     def split(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> ContactSplit:
         """The contact wrenches and joint torques of one frame (q (nq,), v (nv,), a (nv,))."""
@@ -99,19 +98,15 @@ class ContactWrenchSplitter:
         if w is None:
             level = 0
             w = self._closest(hess, grad, base, tau[:6])
-        self._warm = w
         return ContactSplit(w.reshape(-1, 6), tau_j - joints @ w, level, tau[:6] - base @ w)
 
     def _solve(self, hess, grad, base, target, cones: list[SoleCone]) -> np.ndarray | None:
-        n = hess.shape[0]
-        c = np.zeros((sum(len(k.rows) for k in cones), n))
-        row = 0
-        for i, cone in enumerate(cones):
-            c[row:row + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
-            row += len(cone.rows)
+        """The least-torque split inside ``cones`` (None when they cannot supply the base rows)."""
+        c = _block_rows(cones)
+        row = len(c)
         scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
         res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
-                                 np.zeros(row), x=None if self._warm is None else self._warm / scale,
+                                 np.zeros(row),
                                  eps_abs=1e-10, max_iter=2000)
         if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None
@@ -125,13 +120,8 @@ class ContactWrenchSplitter:
         split the soles allow (the CoP on a sole's edge, friction at its limit)."""
         weight = 1e6
         scale = max(float(np.abs(target).max()), 1.0)
-        cones = self.loose
-        n = hess.shape[0]
-        c = np.zeros((sum(len(k.rows) for k in cones), n))
-        row = 0
-        for i, cone in enumerate(cones):
-            c[row:row + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
-            row += len(cone.rows)
+        c = _block_rows(self.loose)
+        row = len(c)
         lhs = (hess + weight * base.T @ base) * scale
         rhs = grad - weight * base.T @ target
         res = proxqp.dense.solve(lhs, rhs, None, None, c, np.full(row, -1e20), np.zeros(row), eps_abs=1e-10,
@@ -145,6 +135,16 @@ class ContactWrenchSplitter:
         return (np.array([s.wrenches for s in out]).reshape(len(out), len(self.frames), 6),
                 np.array([s.torques for s in out]).reshape(len(out), len(self.idx_v)),
                 np.array([s.feasible for s in out], dtype=int))
+
+
+def _block_rows(cones: list[SoleCone]) -> np.ndarray:
+    """(sum M_i, 6S) the cones' face rows, block-diagonal over the soles' wrenches."""
+    rows = np.zeros((sum(len(k.rows) for k in cones), 6 * len(cones)))
+    at = 0
+    for i, cone in enumerate(cones):
+        rows[at:at + len(cone.rows), 6 * i:6 * i + 6] = cone.rows
+        at += len(cone.rows)
+    return rows
 
 
 def splitter_for(robot, friction: float = DEFAULT_FRICTION,

@@ -200,12 +200,14 @@ class TrajectoryWriter:
         return self.spools["joint_positions"].n
 
     def finish(self, support_polygon: np.ndarray, metadata: dict[str, Any]) -> Path:
-        """Write the NPZ (every per-frame array must have the same number of frames)."""
-        counts = {name: s.n for name, s in self.spools.items()}
+        """Write the NPZ (every per-frame array written must have the same number of frames; the
+        optional ones, contact wrenches and joint torques, are left out when none were appended)."""
+        written = {name: s for name, s in self.spools.items() if s.n or name in FRAME_ARRAYS[:6]}
+        counts = {name: s.n for name, s in written.items()}
         if len(set(counts.values())) != 1:
             raise ValueError(f"per-frame arrays of different lengths: {counts}")
         try:
-            _write_npz(self.path, _npz_entries(self.fps, self.robot, self.joint_names, self.spools,
+            _write_npz(self.path, _npz_entries(self.fps, self.robot, self.joint_names, written,
                                                support_polygon, metadata), self.n_frames)
         finally:
             self.close()

@@ -136,10 +136,22 @@ def test_convert_file_equals_convert(tmp_path, name, stabilise):
     for key in ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp",
                 "support_polygon"):
         assert np.array_equal(getattr(parts, key), getattr(whole, key)), key
+    # the per-sole split is a QP per frame; its last bits may differ between the two runs (proxsuite's
+    # vectorised sums), so a joint exactly at its limit may count on one side and not the other. A
+    # kinematic trajectory asks the soles for what they cannot give on many frames, where the split is
+    # the closest one, not unique: compared for the balanced trajectories only
+    if stabilise:
+        for key in ("contact_wrenches", "joint_torques"):
+            assert np.allclose(getattr(parts, key), getattr(whole, key), rtol=1e-7, atol=1e-6), key
     sw, sp = dict(_flat(whole.metadata["summary"])), dict(_flat(summary))
     timing = {"compute_time_s", "realtime_factor"}
     for key, value in sw.items():
         if key in timing or key.startswith("stage_seconds"):
+            continue
+        if key.startswith(("torque_", "sole_cop_margin", "contact_split")) and not stabilise:
+            continue
+        if key.startswith("torque_over_limit"):
+            assert abs(sp[key] - value) <= 1, key
             continue
         if isinstance(value, float) and not np.isnan(value):
             assert sp[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key

@@ -28,7 +28,6 @@ model order]; MuJoCo's ``qpos`` is [base xyz, quaternion w, x, y, z, joints in i
 from __future__ import annotations
 
 import re
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import pinocchio as pin
 
 from ik.models import example_robot_data_dir
 from ik.robot import Robot
+from ik.torque_limits import urdf_efforts
 from retarget.errors import InputError, ProfileError
 
 #: Collision bits. Soles collide with the floor (and each other); body geometry only with the floor.
@@ -242,29 +242,16 @@ def from_mjcf(path: str | Path, robot: Robot, options: PhysicsOptions | None = N
 
 def efforts_from_urdf(path: str | Path) -> dict[str, float]:
     """Joint torque limits {joint: N m} of a URDF's ``<limit effort=...>`` (``example-robot-data:``
-    prefix: a path inside the installed example-robot-data robots folder).
+    prefix: a path inside the installed example-robot-data robots folder):
+    :func:`ik.torque_limits.urdf_efforts`.
 
     Raises:
         InputError: the file cannot be read or has no effort limits.
     """
-    text = str(path)
-    if text.startswith("example-robot-data:"):
-        path = example_robot_data_dir() / text.split(":", 1)[1]
-    else:
-        path = Path(text)
     try:
-        root = ET.parse(str(path)).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise InputError(path, None, f"cannot read URDF ({_first_line(exc)})") from None
-    limits = {}
-    for joint in root.iter("joint"):
-        limit = joint.find("limit")
-        moving = joint.get("type") in ("revolute", "continuous", "prismatic")
-        if limit is not None and limit.get("effort") is not None and moving:
-            limits[joint.get("name")] = float(limit.get("effort"))
-    if not limits:
-        raise InputError(path, None, "no joint effort limits in this URDF")
-    return limits
+        return urdf_efforts(path)
+    except ProfileError as exc:
+        raise InputError(path, None, str(exc).split(": ", 1)[-1]) from None
 
 
 # --------------------------------------------------------------------------------------------------
