@@ -74,6 +74,7 @@ class ContactWrenchSplitter:
         self.model, self.data = model, model.createData()
         self.frames, self.cones, self.loose = list(sole_frames), cones, loose
         self.idx_v = np.asarray(idx_v)
+        self.rows = (_block_rows(cones), _block_rows(loose))   # the cones' rows, with and without margin
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.scale = 1.0 / self.torque_limit**2
 
@@ -89,8 +90,8 @@ class ContactWrenchSplitter:
         tau_j = tau[self.idx_v]
         hess = joints.T @ (self.scale[:, None] * joints) + WRENCH_REGULARISATION * np.eye(jac.shape[1])
         grad = -joints.T @ (self.scale * tau_j)
-        w, level = None, 2
-        for cones in (self.cones, self.loose):
+        w, level = _equality_optimum(hess, grad, base, tau[:6], self.rows[0]), 2
+        for cones in (self.cones, self.loose) if w is None else ():
             w = self._solve(hess, grad, base, tau[:6], cones)
             if w is not None:
                 break
@@ -102,7 +103,7 @@ class ContactWrenchSplitter:
 
     def _solve(self, hess, grad, base, target, cones: list[SoleCone]) -> np.ndarray | None:
         """The least-torque split inside ``cones`` (None when they cannot supply the base rows)."""
-        c = _block_rows(cones)
+        c = self.rows[0] if cones is self.cones else self.rows[1]
         row = len(c)
         scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
         res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
@@ -120,7 +121,7 @@ class ContactWrenchSplitter:
         split the soles allow (the CoP on a sole's edge, friction at its limit)."""
         weight = 1e6
         scale = max(float(np.abs(target).max()), 1.0)
-        c = _block_rows(self.loose)
+        c = self.rows[1]
         row = len(c)
         lhs = (hess + weight * base.T @ base) * scale
         rhs = grad - weight * base.T @ target
@@ -135,6 +136,22 @@ class ContactWrenchSplitter:
         return (np.array([s.wrenches for s in out]).reshape(len(out), len(self.frames), 6),
                 np.array([s.torques for s in out]).reshape(len(out), len(self.idx_v)),
                 np.array([s.feasible for s in out], dtype=int))
+
+
+def _equality_optimum(hess: np.ndarray, grad: np.ndarray, base: np.ndarray, target: np.ndarray,
+                      rows: np.ndarray) -> np.ndarray | None:
+    """The least-torque split without the cones (KKT of the equality-constrained problem), when it
+    happens to lie inside them (``rows``: their block rows; then it is the constrained optimum too),
+    else None."""
+    n, m = hess.shape[0], base.shape[0]
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = hess, base.T, base
+    try:
+        w = np.linalg.solve(kkt, np.concatenate([-grad, target]))[:n]
+    except np.linalg.LinAlgError:
+        return None
+    scale = max(float(np.abs(target).max()), 1.0)
+    return w if np.max(rows @ w) <= -1e-9 * scale else None
 
 
 def _block_rows(cones: list[SoleCone]) -> np.ndarray:
