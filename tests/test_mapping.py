@@ -6,7 +6,7 @@ import pytest
 from ik.robot import load_robot
 from retarget.errors import ProfileError
 from retarget.mapping import ChainModel, chain_models, decompose, twist_angle
-from retarget.rotations import axis_angle_matrix
+from retarget.rotations import axis_angle_matrix, wrap_near
 
 
 def _chains():
@@ -99,7 +99,7 @@ def _branch_cases():
                          ids=lambda c: f"{c[0].name}-{len(c[0].axes)}-"
                                        f"{'prev' if c[1] is not None else 'walk'}")
 def test_batched_branch_pick_equals_frame_loop(case):
-    from retarget.mapping import _continuous, _continuous_loop, davenport_angles
+    from retarget.mapping import _continuous, davenport_angles
 
     chain, previous, rots = case
     if len(chain.axes) == 3:
@@ -123,7 +123,7 @@ def test_batched_branch_pick_equals_frame_loop(case):
 @pytest.mark.parametrize("chain", list(_chains()))
 def test_frame_decomposer_equals_decompose(chain):
     """The scalar one-frame path of live streams gives decompose(..., previous) to rounding."""
-    from retarget.mapping import FrameDecomposer
+    from retarget.frame_decomposer import FrameDecomposer
 
     rng = np.random.default_rng(2)
     k = len(chain.axes)
@@ -135,3 +135,30 @@ def test_frame_decomposer_equals_decompose(chain):
         want = decompose(rots[i:i + 1], chain, previous[i])[0]
         got = solver.solve(rots[i].tolist(), list(previous[i]))
         assert np.abs(np.array(got) - want).max() < 1e-8
+
+
+# the frame-by-frame reference the batched branch choice is checked against
+def _continuous_loop(branches: np.ndarray, chain: ChainModel,
+                     previous: np.ndarray | None = None) -> np.ndarray:
+    """The frame-by-frame reference of :func:`_continuous` (tests check the batched one against it)."""
+    n_branch, n, k = branches.shape
+    lo = chain.lower - chain.neutral
+    hi = chain.upper - chain.neutral
+    mid = 0.5 * (lo + hi)
+    out = np.empty((n, k))
+
+    def cost(cands: np.ndarray, prev: np.ndarray) -> np.ndarray:
+        violation = np.sum(np.maximum(cands - hi, 0.0) + np.maximum(lo - cands, 0.0), axis=-1)
+        return 1e3 * violation + np.sum(np.abs(cands - prev), axis=-1)
+
+    have_prev = previous is not None
+    prev = np.asarray(previous, dtype=float) - chain.neutral if have_prev else np.zeros(k)
+    for t in range(n):
+        anchor = mid if (t == 0 and not have_prev) else prev
+        cands = wrap_near(branches[:, t], anchor)
+        # alternatives one turn away that may come back inside the limits
+        shifted = np.concatenate([cands, cands + 2 * np.pi, cands - 2 * np.pi])
+        c = cost(shifted, prev)
+        out[t] = shifted[int(np.argmin(c))]
+        prev = out[t]
+    return out + chain.neutral

@@ -118,13 +118,7 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     mark = time.perf_counter()
     ev.add(np.zeros((0, robot.model.nq)), buffer, final=True)
     clock["evaluate"] += time.perf_counter() - mark
-    tracker = balancer.tracker
-    relaxed, shortfalls = (tracker.relaxed_frames, tracker.margin_shortfalls) if opts.stabilise else (0, 0)
-    summary = ev.builder.summary(limiter.limited_frames.copy(), time.perf_counter() - started, n_lead,
-                                 relaxed)
-    summary.update({"stage_seconds": clock, "zmp_margin_shortfall_frames": shortfalls,
-                    "warnings": mapper.warnings, "held_chains": mapper.held, "stepping": mapper.stepping,
-                    "dropped_leading_frames": drop})
+    summary = _summary(ev, balancer, limiter, mapper, opts, clock, started, n_lead, drop)
     metadata = {"source": source.source, "tool": "humanoid-retarget", "tool_version": __version__,
                 "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
                 "calibration_frame": ref, "summary": summary}
@@ -132,6 +126,19 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     result = sink.finish(ev.polygon, metadata)
     clock["write"] = time.perf_counter() - mark
     return result, summary
+
+
+def _summary(ev: TrajectoryEvaluation, balancer: ChunkedBalance, limiter: Limiter, mapper: TargetMapper,
+             opts: ConvertOptions, clock: dict, started: float, n_lead: int, drop: int) -> dict[str, Any]:
+    """The conversion's summary: the evaluation's figures, then the stages' (limiter, QP, mapping)."""
+    tracker = balancer.tracker
+    relaxed, shortfalls = (tracker.relaxed_frames, tracker.margin_shortfalls) if opts.stabilise else (0, 0)
+    summary = ev.builder.summary(limiter.limited_frames.copy(), time.perf_counter() - started, n_lead,
+                                 relaxed)
+    summary.update({"stage_seconds": clock, "zmp_margin_shortfall_frames": shortfalls,
+                    "warnings": mapper.warnings, "held_chains": mapper.held, "stepping": mapper.stepping,
+                    "dropped_leading_frames": drop})
+    return summary
 
 
 def _filler(source: MotionSource, mapper: TargetMapper, buffer: ClipBuffer, drop: int, n_clip: int,

@@ -22,8 +22,9 @@ from ik.balance import BalanceOptions, BalanceTracker
 from ik.robot import Robot, load_robot
 from retarget.calibration import reference_frames
 from retarget.errors import InputError, OptionError
+from retarget.frame_decomposer import FrameDecomposer
 from retarget.limiter import DEFAULT_VELOCITY_FACTOR, DEFAULT_ZONE, JointLimits, Limiter
-from retarget.mapping import FrameDecomposer, chain_models
+from retarget.mapping import chain_models
 from retarget.smoothing import DEFAULT_MEASUREMENT_STD, CausalJointFilter
 
 
