@@ -27,8 +27,10 @@ def read_back(path, fmt):
     """(base position, base quaternion x,y,z,w, joint positions) from an exported file, as its consumer
     reads it."""
     if fmt == "csv":
-        rows = np.array(list(csv.reader(io.StringIO(path.read_text())))[1:], dtype=float)
-        return rows[:, 1:4], rows[:, 4:8], rows[:, 8:]
+        lines = list(csv.reader(io.StringIO(path.read_text())))
+        joints = [i for i, name in enumerate(lines[0]) if i >= 8 and not name.endswith("_torque")]
+        rows = np.array(lines[1:], dtype=float)
+        return rows[:, 1:4], rows[:, 4:8], rows[:, joints]
     if fmt == "beyondmimic":
         rows = np.loadtxt(path, delimiter=",")
         return rows[:, :3], rows[:, 3:7], rows[:, 7:]

@@ -30,12 +30,13 @@ def test_round_trip(sample, tmp_path):
     header, values = read(result.path)
     j = len(sample.joint_names)
     assert header == ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
-                      *sample.joint_names]
-    assert values.shape == (sample.n_frames, 8 + j)
+                      *sample.joint_names, *[f"{n}_torque" for n in sample.joint_names]]
+    assert values.shape == (sample.n_frames, 8 + 2 * j)
+    assert np.allclose(values[:, 8 + j:], sample.joint_torques, rtol=1e-11, atol=1e-9)
     assert np.allclose(values[:, 0], np.arange(sample.n_frames) / sample.fps, rtol=1e-11, atol=1e-12)
     assert np.allclose(1.0 / np.diff(values[:, 0]), sample.fps, rtol=1e-9)
     assert np.allclose(values[:, 1:4], sample.base_position, rtol=1e-11, atol=1e-12)
-    assert np.allclose(values[:, 8:], sample.joint_positions, rtol=1e-11, atol=1e-12)
+    assert np.allclose(values[:, 8:8 + j], sample.joint_positions, rtol=1e-11, atol=1e-12)
     # quaternion order: the four columns read as x, y, z, w give back the base rotation
     rot = Rotation.from_quat(values[:, 4:8]).as_matrix()
     assert np.allclose(rot, Rotation.from_quat(sample.base_orientation).as_matrix(), atol=1e-10)

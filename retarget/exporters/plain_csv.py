@@ -10,6 +10,9 @@ base_x, base_y, base_z         m       floating-base position, world (z up)
 base_qx, base_qy, base_qz,     --      floating-base orientation, unit quaternion in the order
 base_qw                                **x, y, z, w** (world from base)
 <joint name> (J columns)       rad     joint angle, one column per joint, named as in the URDF
+<joint name>_torque (J)        N m     the joint torque of the motion (trajectory format 2 only:
+                                       inverse dynamics with the soles' contact wrenches, a
+                                       controller's feed-forward)
 ============================== ======= ==========================================================
 
 Numbers are written with 12 significant digits, comma separated, ``\\n`` line ends, no comment
@@ -30,13 +33,18 @@ BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "
 
 
 def header(traj: Trajectory) -> list[str]:
-    """Column names: ``time``, :data:`BASE_COLUMNS`, then the joint names."""
-    return ["time", *BASE_COLUMNS, *traj.joint_names]
+    """Column names: ``time``, :data:`BASE_COLUMNS`, the joint names, then (when the trajectory has
+    joint torques) ``<joint>_torque`` per joint."""
+    torques = [f"{name}_torque" for name in traj.joint_names] if traj.joint_torques is not None else []
+    return ["time", *BASE_COLUMNS, *traj.joint_names, *torques]
 
 
 def table(traj: Trajectory) -> np.ndarray:
-    """(N, 8 + J) values in :func:`header` order."""
-    return np.hstack([traj.times[:, None], traj.base_position, traj.base_orientation, traj.joint_positions])
+    """(N, 8 + J) values in :func:`header` order, (N, 8 + 2J) with the joint torques."""
+    parts = [traj.times[:, None], traj.base_position, traj.base_orientation, traj.joint_positions]
+    if traj.joint_torques is not None:
+        parts.append(traj.joint_torques)
+    return np.hstack(parts)
 
 
 def encode(traj: Trajectory, model=None) -> bytes:
@@ -48,4 +56,5 @@ def encode(traj: Trajectory, model=None) -> bytes:
 
 
 FORMAT = Format(name="csv", suffix=".csv", uses_model=False, encode=encode,
-                summary="time, base position, base quaternion x,y,z,w, one column per joint (header row)")
+                summary="time, base position, base quaternion x,y,z,w, one column per joint, joint torques "
+                        "(header row)")
