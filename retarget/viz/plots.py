@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from retarget.files import atomic_write_bytes
@@ -203,6 +204,26 @@ def velocity_usage(trajectory, usage: np.ndarray, limiter_fraction: float | None
         usage: (N, J) |velocity| / limit.
         limiter_fraction: the retargeter's speed limit (fraction), drawn on the bar chart.
     """
+    line = (limiter_fraction, f"limiter ({limiter_fraction:g})") if limiter_fraction else None
+    return limit_usage(trajectory, usage, "|joint velocity| / velocity limit", "URDF limit", line,
+                       f"Velocity usage ({trajectory.robot}, {_clip_name(trajectory)})")
+
+
+def torque_usage(trajectory, usage: np.ndarray, bound: float | None = None) -> Figure:
+    """Joint torque as a fraction of the motor's limit (the trajectory's ``joint_torques``), over time
+    and the peak per joint; ``bound``: the fraction the balance QP keeps the bounded joints within."""
+    line = (bound, f"QP bound ({bound:g})") if bound else None
+    return limit_usage(trajectory, usage, "|joint torque| / torque limit", "motor limit", line,
+                       f"Torque usage ({trajectory.robot}, {_clip_name(trajectory)})")
+
+
+def limit_usage(trajectory, usage: np.ndarray, quantity: str, limit_label: str,
+                line: tuple[float, str] | None, title: str) -> Figure:
+    """A joint quantity as a fraction of its limit: heat map over time, and the peak per joint.
+
+    Args:
+        usage: (N, J) |quantity| / limit. line: (fraction, label) drawn on the bar chart, or None.
+    """
     names = list(trajectory.joint_names)
     j = len(names)
     fig = new_figure(1200, max(520, 16 * j + 160))
@@ -215,22 +236,62 @@ def velocity_usage(trajectory, usage: np.ndarray, limiter_fraction: float | None
                         extent=(t[0], t[-1] + 1 / trajectory.fps, j - 0.5, -0.5), interpolation="nearest")
     heat.set_yticks(range(j), names, fontsize=7)
     heat.set_xlabel("time (s)")
-    heat.set_title("|joint velocity| / velocity limit")
+    heat.set_title(quantity)
     fig.colorbar(image, ax=heat, label="fraction of the limit", pad=0.01)
     peak = np.nan_to_num(np.nanmax(usage, axis=0)) if len(usage) else np.zeros(j)
     colours = [ZMP_COLOUR if p > 1.0 + 1e-9 else ROBOT_COLOUR for p in peak]
     bars.barh(range(j), peak, color=colours, height=0.7)
-    bars.axvline(1.0, color="#d62728", lw=1.2, label="URDF limit")
-    if limiter_fraction:
-        bars.axvline(limiter_fraction, color="#555555", lw=1.0, ls="--",
-                     label=f"limiter ({limiter_fraction:g})")
+    bars.axvline(1.0, color="#d62728", lw=1.2, label=limit_label)
+    if line is not None:
+        bars.axvline(line[0], color="#555555", lw=1.0, ls="--", label=line[1])
     bars.set_xlim(0.0, max(1.1, float(peak.max()) * 1.05 if j else 1.1))
     bars.set_xlabel("peak fraction of the limit")
     bars.set_title("peak per joint")
     bars.tick_params(labelleft=False)
     bars.legend(loc="lower right", fontsize=8)
     bars.grid(True, axis="x", lw=0.4, alpha=0.5)
-    fig.suptitle(f"Velocity usage ({trajectory.robot}, {_clip_name(trajectory)})")
+    fig.suptitle(title)
+    return fig
+
+
+def sole_pressure(trajectory, soles: dict[str, tuple[tuple[float, float], tuple[float, float]]],
+                  margin: float | None = None) -> Figure:
+    """Each sole's centre of pressure in its own sole (the trajectory's ``contact_wrenches``): the
+    rectangle (sole frame, mm, x forward, y left), the margin the balance keeps, the CoP path
+    coloured by time.
+
+    Args:
+        soles: side -> (x range, y range) of the sole rectangle, m, in ``retarget.trajectory.SOLES`` order.
+        margin: the CoP margin (m), drawn as the inner dashed rectangle; None for none.
+    """
+    sides = list(soles)
+    fig = new_figure(1100, 620)
+    axes = fig.subplots(1, len(sides))
+    w = np.asarray(trajectory.contact_wrenches)
+    t = trajectory.times
+    for i, (ax, side) in enumerate(zip(np.atleast_1d(axes), sides, strict=True)):
+        (x0, x1), (y0, y1) = soles[side]
+        ax.add_patch(Rectangle((1e3 * y0, 1e3 * x0), 1e3 * (y1 - y0), 1e3 * (x1 - x0), fill=False,
+                               color="#333333", lw=1.5))
+        if margin:
+            ax.add_patch(Rectangle((1e3 * (y0 + margin), 1e3 * (x0 + margin)), 1e3 * (y1 - y0 - 2 * margin),
+                                   1e3 * (x1 - x0 - 2 * margin), fill=False, color="#333333", lw=1.0,
+                                   ls="--"))
+        loaded = w[:, i, 2] > 1.0
+        cop_x = -w[loaded, i, 4] / w[loaded, i, 2]
+        cop_y = w[loaded, i, 3] / w[loaded, i, 2]
+        points = ax.scatter(1e3 * cop_y, 1e3 * cop_x, c=t[loaded], s=6, cmap="viridis")
+        ax.set_aspect("equal")
+        ax.set_xlim(1e3 * y0 - 15, 1e3 * y1 + 15)
+        ax.set_ylim(1e3 * x0 - 15, 1e3 * x1 + 15)
+        ax.invert_xaxis()                        # seen from above, the robot's left on the left
+        ax.set_xlabel("y (mm, left)")
+        ax.set_ylabel("x (mm, forward)")
+        ax.set_title(f"{side} sole ({int(loaded.sum())} loaded frames)")
+        ax.grid(True, lw=0.4, alpha=0.5)
+    fig.colorbar(points, ax=np.atleast_1d(axes).tolist(), label="time (s)", pad=0.02)
+    fig.suptitle(f"Centre of pressure in each sole ({trajectory.robot}, {_clip_name(trajectory)})"
+                 + ("; dashed: the balance's CoP margin" if margin else ""))
     return fig
 
 

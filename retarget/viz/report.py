@@ -9,6 +9,8 @@ com.png                     CoM x, y, z against time
 joints_<group>.png          each joint of a profile group against time, beyond-limit ranges shaded
 velocity.png                joint speed / velocity limit over time, and its peak per joint
 foot_drift.png              sole position (mm) and rotation (deg) drift from the first frame
+torque.png                  (format 2) joint torque / motor limit over time, and its peak per joint
+cop.png                     (format 2) each sole's centre of pressure in the sole, with the CoP margin
 fidelity.png                (with the capture) each posture descriptor, person against robot
 summary.json                ``summary``: the trajectory's own ``metadata["summary"]`` (NaN written as null);
                             ``measured``: the same balance figures recomputed from the arrays, plus
@@ -33,8 +35,10 @@ import numpy as np
 
 from ik.balance import BalanceOptions
 from ik.robot import Robot, load_robot
+from ik.torque_limits import torque_limits
 from retarget.errors import InputError
 from retarget.files import atomic_write_bytes, json_default
+from retarget.trajectory import SOLES
 from retarget.viz import plots, series
 from retarget.viz.skeleton import check_source
 from stabiliser.support import polygon_centre, signed_distance
@@ -139,6 +143,14 @@ def _plot(emit: _Plotter, trajectory, rob: Robot, groups: dict[str, np.ndarray],
          "Velocity usage")
     drift = series.sole_drift(rob, trajectory)
     emit(plots.foot_drift(trajectory, drift), "foot_drift.png", "Foot drift")
+    if trajectory.joint_torques is not None:
+        torque = np.abs(trajectory.joint_torques) / torque_limits(rob)
+        emit(plots.torque_usage(trajectory, torque, BalanceOptions().torque_margin if qp else None),
+             "torque.png", "Torque usage")
+    if trajectory.contact_wrenches is not None:
+        rects = {side: (rob.profile.soles[side].x, rob.profile.soles[side].y) for side in SOLES}
+        emit(plots.sole_pressure(trajectory, rects, rob.profile.balance.get("cop_margin")), "cop.png",
+             "Centre of pressure in each sole")
     if motion is None:
         return usage, drift, None
     fid = series.fidelity_series(rob, trajectory, motion)
