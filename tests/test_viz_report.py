@@ -40,7 +40,8 @@ def test_every_file_is_written(report):
     names = {f["file"] for f in rep.files}
     groups = {"legs", "torso", "arms", "head", "other"}
     assert names == {"zmp.png", "zmp_time.png", "com.png", "velocity.png", "foot_drift.png", "fidelity.png",
-                     "torque.png", "cop.png", "summary.json", "summary.md"} | {f"joints_{g}.png" for g in groups}
+                     "torque.png", "cop.png", "summary.json", "summary.md"} | {
+                         f"joints_{g}.png" for g in groups}
     for path in rep.paths():
         assert path.is_file() and path.stat().st_size > 1000, path
     assert not list(rep.directory.glob(".*.tmp"))  # atomic writes leave no temporaries
