@@ -56,7 +56,7 @@ native = Extension(
     "ik.native._balance_native",
     sources=["ik/native/module.cpp", "ik/native/balance_core.cpp", "ik/native/solvers.cpp",
              "ik/native/limits.cpp", "ik/native/wrench.cpp", "ik/native/trajectory_dynamics.cpp",
-             "ik/native/kinematic_floor.cpp"],
+             "ik/native/kinematic_floor.cpp", "ik/native/contact_split.cpp"],
     language="c++",
     extra_compile_args=["-std=c++17", "-O3", "-g0", "-DNDEBUG", "-Wno-deprecated-declarations"],
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"), ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),

@@ -15,6 +15,12 @@ sole's contact wrench cone (CoP margin included) that minimise ``sum_j (tau_j / 
 (the ZMP outside the soles, too little friction), the margin is dropped, then the base rows
 become a least-squares target inside the cones (the best the soles allow); :attr:`ContactSplit.feasible`
 says which, and the base rows left over are the residual.
+
+:meth:`ContactWrenchSplitter.split_frames` (and ``split_trajectory``) run the same steps compiled
+(``split_contacts`` of :mod:`ik.native`, ik/native/contact_split.cpp) when the extension is built;
+:meth:`ContactWrenchSplitter.split` is the Python reference. They agree to rounding wherever a cone set
+holds (levels 2 and 1); at level 0 the closest split's QP may stop short (proxsuite's iteration limit),
+where its last iterate depends on the last bits of its inputs and the two may differ.
 """
 
 from __future__ import annotations
@@ -129,13 +135,49 @@ class ContactWrenchSplitter:
                                  max_iter=4000)
         return np.asarray(res.x) * scale
 
-    def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray,
-                         accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every frame's split: wrenches (N, S, 6), torques (N, J), feasibility level (N,)."""
+    def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
+                         native: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every frame's split: wrenches (N, S, 6), torques (N, J), feasibility level (N,) (see
+        :meth:`split_frames`)."""
+        return self.split_frames(configurations, velocities, accelerations, native)[:3]
+
+    def split_frames(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
+                     native: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every frame's split: wrenches (N, S, 6), torques (N, J), feasibility level (N,), residual (N, 6).
+
+        With ``native`` (the default) the frames go through the compiled module's ``split_contacts``
+        (the same steps and tolerances as :meth:`split`) when :func:`ik.native.balance_module` has it;
+        else, or with ``native=False``, :meth:`split` frame by frame (the reference)."""
+        n = len(configurations)
+        if len(velocities) != n or len(accelerations) != n:
+            raise ValueError("configurations, velocities and accelerations must have as many frames")
+        module = _native_module() if native else None
+        s, j = len(self.frames), len(self.idx_v)
+        if module is not None:
+            nq, nv = self.model.nq, self.model.nv
+            wrenches, torques, levels, residual = module.split_contacts(
+                self.model, np.asarray(configurations, dtype=float).reshape(n, nq),
+                np.asarray(velocities, dtype=float).reshape(n, nv),
+                np.asarray(accelerations, dtype=float).reshape(n, nv),
+                np.asarray(self.frames, dtype=np.int32), np.asarray(self.idx_v, dtype=np.int32), self.scale,
+                self.rows[0], self.rows[1], WRENCH_REGULARISATION)
+            return (np.asarray(wrenches).reshape(n, s, 6), np.asarray(torques).reshape(n, j),
+                    np.asarray(levels, dtype=int).reshape(n), np.asarray(residual).reshape(n, 6))
         out = [self.split(q, v, a) for q, v, a in zip(configurations, velocities, accelerations, strict=True)]
-        return (np.array([s.wrenches for s in out]).reshape(len(out), len(self.frames), 6),
-                np.array([s.torques for s in out]).reshape(len(out), len(self.idx_v)),
-                np.array([s.feasible for s in out], dtype=int))
+        return (np.array([x.wrenches for x in out]).reshape(n, s, 6),
+                np.array([x.torques for x in out]).reshape(n, j),
+                np.array([x.feasible for x in out], dtype=int).reshape(n),
+                np.array([x.residual for x in out]).reshape(n, 6))
+
+
+def _native_module():
+    """The compiled module when it is usable and has ``split_contacts`` (an older build may lack it),
+    else None."""
+    # imported here: ik.native imports ik.balance_parameters, which imports this module
+    from ik.native import balance_module
+
+    module = balance_module()
+    return module if module is not None and hasattr(module, "split_contacts") else None
 
 
 def _equality_optimum(hess: np.ndarray, grad: np.ndarray, base: np.ndarray, target: np.ndarray,

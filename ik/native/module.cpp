@@ -11,6 +11,7 @@
 
 #include "balance_core.hpp"
 #include "balance_parameters.hpp"
+#include "contact_split.hpp"
 #include "kinematic_floor.hpp"
 #include "trajectory_dynamics.hpp"
 
@@ -45,6 +46,17 @@ bp::tuple trajectory_dynamics_tuple(const pinocchio::Model& model, const MatrixX
   MatrixXd v, acc, zmp, com;
   trajectory_dynamics(model, configurations, fps, z_ground, v, acc, zmp, com);
   return bp::make_tuple(v, acc, zmp, com);
+}
+
+bp::tuple split_contacts_tuple(const pinocchio::Model& model, const MatrixXd& configurations,
+                                const MatrixXd& velocities, const MatrixXd& accelerations, const VectorXi& sole_frames,
+                                const VectorXi& idx_v, const VectorXd& inv_sq_torque_limits, const MatrixXd& cone_rows,
+                                const MatrixXd& loose_rows, double regularisation) {
+  MatrixXd wrenches, torques, residual;
+  VectorXi levels;
+  split_contacts(model, configurations, velocities, accelerations, sole_frames, idx_v, inv_sq_torque_limits,
+                 cone_rows, loose_rows, regularisation, wrenches, torques, levels, residual);
+  return bp::make_tuple(wrenches, torques, levels, residual);
 }
 
 void bind_balance_parameters() {
@@ -96,4 +108,9 @@ BOOST_PYTHON_MODULE(_balance_native) {
           "(v (N, nv), a (N, nv)) of configurations (N, nq) sampled at fps.");
   bp::def("trajectory_dynamics", &trajectory_dynamics_tuple, bp::args("model", "configurations", "fps", "z_ground"),
           "(v (N, nv), a (N, nv), zmp (N, 2), com (N, 3)) of configurations (N, nq) sampled at fps.");
+  bp::def("split_contacts", &split_contacts_tuple,
+          bp::args("model", "configurations", "velocities", "accelerations", "sole_frames", "idx_v",
+                   "inv_sq_torque_limits", "cone_rows", "loose_rows", "regularisation"),
+          "The ground wrench split between the soles (ik.contact_wrenches.ContactWrenchSplitter.split) of every "
+          "frame: (wrenches (N, 6S), torques (N, J), levels (N,), residual (N, 6)).");
 }

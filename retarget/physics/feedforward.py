@@ -39,10 +39,7 @@ def feedforward(robot: Robot, configurations: np.ndarray, fps: float,
     """
     v, a = finite_difference_motion(robot.model, configurations, fps)
     splitter = splitter_for(robot, cop_margin=0.0)
-    splits = [splitter.split(q, vk, ak) for q, vk, ak in zip(configurations, v, a, strict=True)]
-    tau_ff = np.array([s.torques for s in splits]).reshape(len(splits), robot.n_joints)
-    wrenches = np.array([s.wrenches for s in splits]).reshape(len(splits), 2, 6)
-    residual = np.array([s.residual for s in splits]).reshape(len(splits), 6)
+    wrenches, tau_ff, _, residual = splitter.split_frames(configurations, v, a)
     if damping is not None:
         tau_ff = tau_ff + damping[None, :] * v[:, robot.idx_v]
     return tau_ff, wrenches, residual
