@@ -17,7 +17,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-CLIP_PATTERNS = ("mocap/*/*.bvh", "trackers/*/*.csv", "trackers/*/*.mvnx")
+from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
 
 
 def run_one(job: tuple[str, str]) -> dict:
@@ -43,7 +43,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
-    clips = sorted(p for pattern in CLIP_PATTERNS for p in Path(args.data).glob(pattern))
+    clips = corpus(Path(args.data))
     jobs = [(str(c), r) for c in clips for r in args.robots.split(",")]
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(run_one, jobs))

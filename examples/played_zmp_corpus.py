@@ -20,9 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
 from scipy.interpolate import CubicSpline
-
-CLIP_PATTERNS = ("mocap/*/*.bvh", "trackers/*/*.csv", "trackers/*/*.mvnx")
 
 
 def played(robot, configurations: np.ndarray, fps: float, rate: float, kind: str) -> np.ndarray:
@@ -77,7 +76,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
-    clips = sorted(p for pattern in CLIP_PATTERNS for p in Path(args.data).glob(pattern))
+    clips = corpus(Path(args.data))
     jobs = [(str(c), r, args.rate) for c in clips for r in args.robots.split(",")]
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(run_one, jobs))
