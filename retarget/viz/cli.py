@@ -142,7 +142,17 @@ def run_preview(args: argparse.Namespace) -> int:
         if scene.skipped:
             print(f"skipped     {len(scene.skipped)} geometry objects meshcat cannot draw: "
                   f"{', '.join(scene.skipped)}")
+    else:
+        _release_meshcat()
     return 0
+
+
+def _release_meshcat() -> None:
+    """Close every socket of meshcat's process-wide ZMQ context (the live viewer is done and the
+    command ends): a socket left open without a linger makes the interpreter wait at exit."""
+    import meshcat.visualizer  # already imported by the viewer
+
+    meshcat.visualizer.ViewerWindow.context.destroy(linger=0)
 
 
 @_guard
