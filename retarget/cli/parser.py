@@ -12,7 +12,7 @@ import retarget.exporters.cli
 import retarget.learn.cli
 import retarget.physics.cli
 import retarget.viz.cli
-from retarget.cli.arguments import non_negative_float, positive_float
+from retarget.cli.arguments import add_input_options, non_negative_float, positive_float
 from retarget.version import __version__
 
 __all__ = ["build_parser"]
@@ -29,17 +29,6 @@ def calibration_frame(text: str) -> str | int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"frame index must be >= 0, got {text}")
     return value
-
-
-def add_input_options(p: argparse.ArgumentParser) -> None:
-    """The reader overrides every command that reads a capture file takes."""
-    g = p.add_argument_group("input overrides (guessed when omitted)")
-    g.add_argument("--unit", help="length unit of the file: m, cm, mm, inch, cmu, or metres per unit")
-    g.add_argument("--up", choices=("y", "z"), help="up axis of the file")
-    g.add_argument("--mapping", metavar="FILE",
-                   help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
-    g.add_argument("--convention", help="force a naming convention (cmu, bandai, mixamo, lafan1, xsens)")
-    g.add_argument("--fps", type=positive_float, help="frame rate, for files without timing")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ik.robot import load_robot
+from retarget.cli.arguments import add_input_options
 from retarget.cli.arguments import positive_float as _positive_float
 from retarget.errors import RetargetError
 from retarget.readers import load_motion
@@ -35,13 +36,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("robot (default: the trajectory's bundled robot)")
     g.add_argument("--urdf", help="the robot's URDF, for a robot converted with --urdf/--profile")
     g.add_argument("--profile", help="its robot profile YAML")
-    g = p.add_argument_group("capture overrides for --source (as for `retarget convert`)")
-    g.add_argument("--unit", help="length unit of the file: m, cm, mm, inch, cmu, or metres per unit")
-    g.add_argument("--up", choices=("y", "z"), help="up axis of the file")
-    g.add_argument("--mapping", metavar="FILE",
-                   help="YAML/JSON {canonical_segment: joint_name} for unknown skeletons")
-    g.add_argument("--convention", help="force a naming convention (cmu, bandai, mixamo, lafan1, xsens)")
-    g.add_argument("--fps", type=_positive_float, help="frame rate, for files without timing")
+    add_input_options(p, "capture overrides for --source (as for `retarget convert`)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
