@@ -84,32 +84,48 @@ class ContactWrenchSplitter:
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.scale = 1.0 / self.torque_limit**2
 
-    def split(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> ContactSplit:
-        """The contact wrenches and joint torques of one frame (q (nq,), v (nv,), a (nv,))."""
+    def split(self, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+              grounded: np.ndarray | None = None) -> ContactSplit:
+        """The contact wrenches and joint torques of one frame (q (nq,), v (nv,), a (nv,)); with
+        ``grounded`` (S,) bool only those soles carry load (the others' wrenches are 0: a sole in
+        swing; none grounded: flight, the base rows are all residual)."""
         model, data = self.model, self.data
         tau = pin.rnea(model, data, q, v, a)
+        sel = np.arange(len(self.frames)) if grounded is None else np.flatnonzero(grounded)
+        s = len(self.frames)
+        if not len(sel):
+            return ContactSplit(np.zeros((s, 6)), tau[self.idx_v].copy(), 0, tau[:6].copy())
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        jac = np.hstack([pin.getFrameJacobian(model, data, f, pin.ReferenceFrame.LOCAL).T
-                         for f in self.frames])
+        jac = np.hstack([pin.getFrameJacobian(model, data, self.frames[i], pin.ReferenceFrame.LOCAL).T
+                         for i in sel])
+        rows = self._rows_for(tuple(int(i) for i in sel))
         base, joints = jac[:6], jac[self.idx_v]                 # (6, 6S), (J, 6S): J_i^T stacked
         tau_j = tau[self.idx_v]
         hess = joints.T @ (self.scale[:, None] * joints) + WRENCH_REGULARISATION * np.eye(jac.shape[1])
         grad = -joints.T @ (self.scale * tau_j)
-        w, level = _equality_optimum(hess, grad, base, tau[:6], self.rows[0]), 2
-        for cones in (self.cones, self.loose) if w is None else ():
-            w = self._solve(hess, grad, base, tau[:6], cones)
+        w, level = _equality_optimum(hess, grad, base, tau[:6], rows[0]), 2
+        for cone_rows in (rows if w is None else ()):
+            w = self._solve(hess, grad, base, tau[:6], cone_rows)
             if w is not None:
                 break
             level -= 1
         if w is None:
             level = 0
-            w = self._closest(hess, grad, base, tau[:6])
-        return ContactSplit(w.reshape(-1, 6), tau_j - joints @ w, level, tau[:6] - base @ w)
+            w = self._closest(hess, grad, base, tau[:6], rows[1])
+        wrenches = np.zeros((s, 6))
+        wrenches[sel] = w.reshape(-1, 6)
+        return ContactSplit(wrenches, tau_j - joints @ w, level, tau[:6] - base @ w)
 
-    def _solve(self, hess, grad, base, target, cones: list[SoleCone]) -> np.ndarray | None:
-        """The least-torque split inside ``cones`` (None when they cannot supply the base rows)."""
-        c = self.rows[0] if cones is self.cones else self.rows[1]
+    def _rows_for(self, sel: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The cone rows (with, without the margin) of the soles ``sel``."""
+        if sel == tuple(range(len(self.frames))):
+            return self.rows
+        return (_block_rows([self.cones[i] for i in sel]), _block_rows([self.loose[i] for i in sel]))
+
+    def _solve(self, hess, grad, base, target, c: np.ndarray) -> np.ndarray | None:
+        """The least-torque split inside the cones of rows ``c`` (None when they cannot supply the
+        base rows)."""
         row = len(c)
         scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
         res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
@@ -122,12 +138,11 @@ class ContactWrenchSplitter:
             return None
         return w
 
-    def _closest(self, hess, grad, base, target) -> np.ndarray:
-        """The base rows as a heavily weighted target inside the cones without margin: the closest
-        split the soles allow (the CoP on a sole's edge, friction at its limit)."""
+    def _closest(self, hess, grad, base, target, c: np.ndarray) -> np.ndarray:
+        """The base rows as a heavily weighted target inside the cones without margin (rows ``c``):
+        the closest split the soles allow (the CoP on a sole's edge, friction at its limit)."""
         weight = 1e6
         scale = max(float(np.abs(target).max()), 1.0)
-        c = self.rows[1]
         row = len(c)
         lhs = (hess + weight * base.T @ base) * scale
         rhs = grad - weight * base.T @ target
@@ -136,10 +151,24 @@ class ContactWrenchSplitter:
         return np.asarray(res.x) * scale
 
     def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
-                         native: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         native: bool = True,
+                         grounded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every frame's split: wrenches (N, S, 6), torques (N, J), feasibility level (N,) (see
-        :meth:`split_frames`)."""
-        return self.split_frames(configurations, velocities, accelerations, native)[:3]
+        :meth:`split_frames`); ``grounded`` (N, S) bool: the soles on the ground per frame (default
+        all). Frames with a sole off the ground are split by :meth:`split` (Python)."""
+        if grounded is None or np.all(grounded):
+            return self.split_frames(configurations, velocities, accelerations, native)[:3]
+        grounded = np.asarray(grounded, dtype=bool)
+        full = grounded.all(axis=1)
+        n, s, j = len(configurations), len(self.frames), len(self.idx_v)
+        wrenches, torques, levels = np.zeros((n, s, 6)), np.zeros((n, j)), np.zeros(n, dtype=int)
+        if full.any():
+            wrenches[full], torques[full], levels[full] = self.split_frames(
+                configurations[full], velocities[full], accelerations[full], native)[:3]
+        for k in np.flatnonzero(~full):
+            out = self.split(configurations[k], velocities[k], accelerations[k], grounded[k])
+            wrenches[k], torques[k], levels[k] = out.wrenches, out.torques, out.feasible
+        return wrenches, torques, levels
 
     def split_frames(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
                      native: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

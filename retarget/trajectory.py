@@ -18,8 +18,17 @@ support_polygon (K, 2)   support polygon vertices (counter-clockwise), world, m
 contact_wrenches (N, S, 6) per sole (S = 2: left, right) the ground's wrench on it: force (N) then
                          moment (N m) at the sole frame's origin, in the sole frame (z up, x forward)
 joint_torques  (N, J)    joint torques of the motion with those wrenches, N m (inverse dynamics)
+contacts       (N, S)    bool, the sole is on the ground (stance) at the frame (left, right)
+human_contacts (N, S)    bool, the person's foot is on the ground (their contact phases), where
+                         the capture has feet; the lead-in and held end repeat the first and last
+footsteps      (K, 9)    the robot's footsteps of a stepping conversion, one row per stance: side
+                         (0 left, 1 right), x, y (m, world, sole frame origin on z = 0), yaw (rad),
+                         first and last frame (inclusive), and the person's footprint it comes
+                         from, scaled and placed in the robot's world: x, y (m), yaw (rad)
 metadata       ()        JSON text: source, tool version, options, summary figures
-format_version ()        2 (files of version 1 have no contact_wrenches and joint_torques)
+format_version ()        2 (files of version 1 have no contact_wrenches and joint_torques; contacts,
+                         human_contacts and footsteps are optional: a fixed-feet conversion has
+                         contacts all True and no footsteps)
 ============== ========= =====================================================================
 
 The velocities, accelerations, ZMP, wrenches and torques of frame k come from central differences
@@ -30,8 +39,10 @@ and needs the least torque (:mod:`ik.contact_wrenches`); controllers can use wre
 as feed-forward.
 
 CSV: one row per frame, header ``time,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,
-<joint names...>,<joint names with _vel...>,com_x,com_y,com_z,zmp_x,zmp_y``; the lines before the
-header start with ``#`` and carry ``fps``, ``robot``, ``support_polygon`` and ``metadata`` as JSON.
+<joint names...>,<joint names with _vel...>,com_x,com_y,com_z,zmp_x,zmp_y`` and, where the
+trajectory has contacts, ``left_contact,right_contact`` (0 or 1); the lines before the header start
+with ``#`` and carry ``fps``, ``robot``, ``support_polygon``, ``footsteps`` (when there are) and
+``metadata`` as JSON.
 
 Files are written to a temporary file and renamed, so a failed write leaves no partial output.
 """
@@ -71,6 +82,9 @@ class Trajectory:
     metadata: dict[str, Any] = field(default_factory=dict)
     contact_wrenches: np.ndarray | None = None
     joint_torques: np.ndarray | None = None
+    contacts: np.ndarray | None = None
+    human_contacts: np.ndarray | None = None
+    footsteps: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -92,7 +106,7 @@ class Trajectory:
         if fmt == "npz":
             frames = {name: getattr(self, name) for name in FRAME_ARRAYS if getattr(self, name) is not None}
             _write_npz(path, _npz_entries(self.fps, self.robot, self.joint_names, frames,
-                                          self.support_polygon, self.metadata), self.n_frames)
+                                          self.support_polygon, self.metadata, self.footsteps), self.n_frames)
             return path
         if fmt == "csv":
             data = self._csv_text().encode()
@@ -105,21 +119,28 @@ class Trajectory:
         out = io.StringIO()
         out.write(f"# fps: {json.dumps(self.fps)}\n# robot: {json.dumps(self.robot)}\n")
         out.write(f"# support_polygon: {json.dumps(self.support_polygon.tolist())}\n")
+        if self.footsteps is not None:
+            out.write(f"# footsteps: {json.dumps(np.asarray(self.footsteps).tolist())}\n")
         out.write(f"# metadata: {json.dumps(self.metadata, default=json_default)}\n")
         writer = csv.writer(out, lineterminator="\n")
         header = ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"]
         header += list(self.joint_names) + [f"{n}_vel" for n in self.joint_names]
         header += ["com_x", "com_y", "com_z", "zmp_x", "zmp_y"]
+        columns = [self.times[:, None], self.base_position, self.base_orientation,
+                   self.joint_positions, self.joint_velocities, self.com, self.zmp]
+        if self.contacts is not None:
+            header += [f"{side}_contact" for side in SOLES]
+            columns.append(np.asarray(self.contacts, dtype=float))
         writer.writerow(header)
-        table = np.hstack([self.times[:, None], self.base_position, self.base_orientation,
-                           self.joint_positions, self.joint_velocities, self.com, self.zmp])
+        table = np.hstack(columns)
         for row in table:
             writer.writerow([f"{v:.9g}" for v in row])
         return out.getvalue()
 
 
 def _npz_entries(fps: float, robot: str, joint_names: list[str], frames: dict[str, Any],
-                 support_polygon: np.ndarray, metadata: dict[str, Any]) -> dict[str, Any]:
+                 support_polygon: np.ndarray, metadata: dict[str, Any],
+                 footsteps: np.ndarray | None = None) -> dict[str, Any]:
     """The entries of a trajectory NPZ, in the file's order; ``frames``: the per-frame arrays
     (:data:`FRAME_ARRAYS`), each an array or a :class:`retarget.files.SpooledArray`."""
     entries: dict[str, Any] = {"fps": np.float64(fps), "robot": np.str_(robot),
@@ -127,6 +148,8 @@ def _npz_entries(fps: float, robot: str, joint_names: list[str], frames: dict[st
     entries.update({name: frames[name] for name in FRAME_ARRAYS[:6]})
     entries["support_polygon"] = np.asarray(support_polygon)
     entries.update({name: frames[name] for name in FRAME_ARRAYS[6:] if name in frames})
+    if footsteps is not None:
+        entries["footsteps"] = np.asarray(footsteps, dtype=float).reshape(-1, 9)
     entries.update({
                     "metadata": np.str_(json.dumps(metadata, default=json_default)),
                     "format_version": np.int64(FORMAT_VERSION)})
@@ -153,7 +176,10 @@ def _write_npz(path: Path, entries: dict[str, Any], n_frames: int) -> None:
 
 #: The per-frame arrays of a trajectory NPZ (:func:`frame_shapes` gives their row shapes).
 FRAME_ARRAYS = ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp",
-                "contact_wrenches", "joint_torques")
+                "contact_wrenches", "joint_torques", "contacts", "human_contacts")
+
+#: The per-frame arrays stored as bool (the others are float64).
+BOOL_ARRAYS = ("contacts", "human_contacts")
 
 #: Soles a trajectory's contact wrenches are given for, in order.
 SOLES = ("left", "right")
@@ -163,7 +189,7 @@ def frame_shapes(n_joints: int) -> dict[str, tuple[int, ...]]:
     """The row shape of each per-frame array for J = ``n_joints`` joints."""
     return {"base_position": (3,), "base_orientation": (4,), "joint_positions": (n_joints,),
             "joint_velocities": (n_joints,), "com": (3,), "zmp": (2,), "contact_wrenches": (len(SOLES), 6),
-            "joint_torques": (n_joints,)}
+            "joint_torques": (n_joints,), "contacts": (len(SOLES),), "human_contacts": (len(SOLES),)}
 
 
 class TrajectoryWriter:
@@ -184,7 +210,7 @@ class TrajectoryWriter:
         self.path = Path(path)
         self.fps, self.robot, self.joint_names = float(fps), str(robot), list(joint_names)
         folder = self.path.parent if self.path.parent.exists() else None
-        self.spools = {name: SpooledArray(shape, folder=folder)
+        self.spools = {name: SpooledArray(shape, bool if name in BOOL_ARRAYS else float, folder=folder)
                        for name, shape in frame_shapes(len(self.joint_names)).items()}
 
     def append(self, name: str, rows: np.ndarray) -> None:
@@ -199,16 +225,18 @@ class TrajectoryWriter:
     def n_frames(self) -> int:
         return self.spools["joint_positions"].n
 
-    def finish(self, support_polygon: np.ndarray, metadata: dict[str, Any]) -> Path:
+    def finish(self, support_polygon: np.ndarray, metadata: dict[str, Any],
+               footsteps: np.ndarray | None = None) -> Path:
         """Write the NPZ (every per-frame array written must have the same number of frames; the
-        optional ones, contact wrenches and joint torques, are left out when none were appended)."""
+        optional ones, contact wrenches, joint torques and contacts, are left out when none were
+        appended); ``footsteps`` (K, 9) of a stepping conversion."""
         written = {name: s for name, s in self.spools.items() if s.n or name in FRAME_ARRAYS[:6]}
         counts = {name: s.n for name, s in written.items()}
         if len(set(counts.values())) != 1:
             raise ValueError(f"per-frame arrays of different lengths: {counts}")
         try:
             _write_npz(self.path, _npz_entries(self.fps, self.robot, self.joint_names, written,
-                                               support_polygon, metadata), self.n_frames)
+                                               support_polygon, metadata, footsteps), self.n_frames)
         finally:
             self.close()
         return self.path
@@ -241,7 +269,8 @@ def load_trajectory(path: str | Path) -> Trajectory:
                 joint_positions=z["joint_positions"], joint_velocities=z["joint_velocities"], com=z["com"],
                 zmp=z["zmp"], support_polygon=z["support_polygon"], metadata=json.loads(str(z["metadata"])),
                 contact_wrenches=z["contact_wrenches"] if "contact_wrenches" in z.files else None,
-                joint_torques=z["joint_torques"] if "joint_torques" in z.files else None)
+                joint_torques=z["joint_torques"] if "joint_torques" in z.files else None,
+                **{k: z[k] for k in ("contacts", "human_contacts", "footsteps") if k in z.files})
     except InputError:
         raise
     except Exception as exc:  # zipfile/numpy raise many types on a damaged file
@@ -266,7 +295,8 @@ def _load_csv(path: Path) -> Trajectory:
         rows = np.array([[float(v) for v in r] for r in csv.reader(lines[body_start + 1:]) if r])
     except (OSError, ValueError, IndexError, StopIteration) as exc:
         raise InputError(path, None, f"cannot read trajectory CSV ({exc})") from None
-    j = (len(header) - 13) // 2
+    flags = [c for c in header if c.endswith("_contact")]
+    j = (len(header) - 13 - len(flags)) // 2
     names = header[8:8 + j]
     traj = Trajectory(
         fps=float(meta.get("fps", 0)), robot=str(meta.get("robot", "")), joint_names=names,
@@ -274,7 +304,9 @@ def _load_csv(path: Path) -> Trajectory:
         joint_velocities=rows[:, 8 + j:8 + 2 * j], com=rows[:, 8 + 2 * j:11 + 2 * j],
         zmp=rows[:, 11 + 2 * j:13 + 2 * j],
         support_polygon=np.array(meta.get("support_polygon", np.zeros((0, 2)))),
-        metadata=meta.get("metadata", {}))
+        metadata=meta.get("metadata", {}),
+        contacts=rows[:, 13 + 2 * j:15 + 2 * j] > 0.5 if len(flags) == len(SOLES) else None,
+        footsteps=np.array(meta["footsteps"], dtype=float).reshape(-1, 9) if "footsteps" in meta else None)
     _check(traj, path)
     return traj
 
@@ -286,9 +318,12 @@ def _check(traj: Trajectory, path: Path) -> None:
     for key, shape in shapes.items():
         if getattr(traj, key).shape != shape:
             raise InputError(path, None, f"{key} has shape {getattr(traj, key).shape}, expected {shape}")
-    for key, shape in (("contact_wrenches", (n, len(SOLES), 6)), ("joint_torques", (n, j))):
+    for key, shape in (("contact_wrenches", (n, len(SOLES), 6)), ("joint_torques", (n, j)),
+                       ("contacts", (n, len(SOLES))), ("human_contacts", (n, len(SOLES)))):
         value = getattr(traj, key)
         if value is not None and value.shape != shape:
             raise InputError(path, None, f"{key} has shape {value.shape}, expected {shape}")
+    if traj.footsteps is not None and (traj.footsteps.ndim != 2 or traj.footsteps.shape[1] != 9):
+        raise InputError(path, None, f"footsteps has shape {traj.footsteps.shape}, expected (K, 9)")
     if len(traj.joint_names) != j or traj.fps <= 0:
         raise InputError(path, None, "joint names or fps inconsistent with the data")

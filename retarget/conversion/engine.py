@@ -22,6 +22,12 @@ from scipy.spatial.transform import Rotation, Slerp
 from ik.balance import sole_polygon
 from ik.robot import Robot, load_robot
 from retarget.conversion.evaluation import TrajectoryEvaluation
+from retarget.conversion.kinematic_stepping import (
+    NO_CONTACT_MESSAGE,
+    ChunkedStepping,
+    plan_figures,
+    plan_stepping,
+)
 from retarget.conversion.options import CHUNK_FRAMES, ConvertOptions, make_options
 from retarget.conversion.sinks import MemorySink
 from retarget.conversion.sources import InMemorySource, MotionSource
@@ -66,11 +72,16 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     mark = time.perf_counter()
     stats = clip_statistics(source, ref, opts.calibration)
     clock["read"] += time.perf_counter() - mark
-    mapper = TargetMapper(robot, source, ref, stats)
     drop, fps = stats.dropped_frames, source.fps
     n_clip = source.n_frames - drop
     n_lead, n_out = int(round(opts.lead_in * fps)), int(round(opts.lead_out * fps))
     n_total = n_lead + n_clip + n_out
+    stepping = not opts.stabilise and opts.stepping == "auto" and stats.feet.stepping
+    plan = (plan_stepping(robot, stats, robot.leg_length() / stats.leg_length, fps, n_lead, n_clip, n_out)
+            if stepping else None)
+    mapper = TargetMapper(robot, source, ref, stats, imitate_legs=plan is not None)
+    if stepping and plan is None:
+        mapper.warnings.insert(0, NO_CONTACT_MESSAGE)
     buffer = ClipBuffer()
     fill = _filler(source, mapper, buffer, drop, n_clip, clock)
     fill(1)
@@ -87,8 +98,11 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     errors = SpooledFidelityErrors() if spool else FidelityErrors()
     sink = make_sink(n_total)
     ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks),
-                              errors)
+                              errors, contacts=None if plan is None else plan.contacts,
+                              human_contacts=None if plan is None else plan.human_contacts,
+                              track_soles=plan is not None)
     balancer = ChunkedBalance(robot, fps, opts, progress, n_total)
+    stepper = ChunkedStepping(robot, fps, plan) if plan is not None else None
     stage = "balance" if opts.stabilise else "kinematic"
 
     def piece(lead, key, a, b):
@@ -105,6 +119,8 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
         mark = time.perf_counter()
         if opts.stabilise:
             qs = balancer.run(a, positions, velocities, rot)
+        elif stepper is not None:
+            qs = stepper.run(a, positions, piece(lead_pos, "base_position", a, b), rot)
         else:
             qs = kinematic_configurations(robot, positions, piece(lead_pos, "base_position", a, b), rot)
         clock[stage] += time.perf_counter() - mark
@@ -119,11 +135,13 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     ev.add(np.zeros((0, robot.model.nq)), buffer, final=True)
     clock["evaluate"] += time.perf_counter() - mark
     summary = _summary(ev, balancer, limiter, mapper, opts, clock, started, n_lead, drop)
+    if plan is not None:
+        summary["stepping_figures"] = plan_figures(plan, ev, stats, fps, n_lead, n_clip)
     metadata = {"source": source.source, "tool": "humanoid-retarget", "tool_version": __version__,
                 "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
                 "calibration_frame": ref, "summary": summary}
     mark = time.perf_counter()
-    result = sink.finish(ev.polygon, metadata)
+    result = sink.finish(ev.polygon, metadata, None if plan is None else plan.footsteps)
     clock["write"] = time.perf_counter() - mark
     return result, summary
 

@@ -74,9 +74,15 @@ class TrajectoryEvaluation:
     """
 
     def __init__(self, robot: Robot, fps: float, n: int, n_lead: int, n_clip: int, chunk: int, sink,
-                 landmarks: list[str], errors):
+                 landmarks: list[str], errors, contacts: np.ndarray | None = None,
+                 human_contacts: np.ndarray | None = None, track_soles: bool = False):
         self.robot, self.fps, self.n, self.n_lead, self.n_clip, self.sink = (
             robot, fps, n, n_lead, n_clip, sink)
+        self.contacts = np.ones((n, len(robot.sole_frame_ids)), dtype=bool) if contacts is None else contacts
+        self.human_contacts = human_contacts
+        # per chunk: sole origins (M, S, 3), lowest sole corner z (M, S), base xy (M, 2) (world, m)
+        self.sole_track: list[tuple[np.ndarray, ...]] | None = [] if track_soles else None
+        self.corners = [robot.profile.soles[side].corners() for side in robot.sole_frame_ids]
         self.landmarks, self.errors = landmarks, errors
         self.bounds = chunk_bounds(n, chunk)
         self.pending = np.zeros((0, robot.model.nq))      # configurations from frame q_start on
@@ -119,14 +125,22 @@ class TrajectoryEvaluation:
         inner = configurations[a - lo:b - lo]
         zmp, com = zmp[a - lo:b - lo], com[a - lo:b - lo]
         joint_velocities = v[a - lo:b - lo][:, robot.idx_v]
+        grounded = self.contacts[a:b]
         wrenches, torques, levels = self.splitter.split_trajectory(inner, v[a - lo:b - lo],
-                                                                   acc[a - lo:b - lo])
+                                                                   acc[a - lo:b - lo], grounded=grounded)
         for name, rows in (("base_position", inner[:, :3]), ("base_orientation", inner[:, 3:7]),
                            ("joint_positions", inner[:, robot.idx_q]), ("joint_velocities", joint_velocities),
                            ("com", com), ("zmp", zmp), ("contact_wrenches", wrenches),
-                           ("joint_torques", torques)):
+                           ("joint_torques", torques), ("contacts", grounded)):
             self.sink.append(name, rows)
+        if self.human_contacts is not None:
+            self.sink.append("human_contacts", self.human_contacts[a:b])
         points, rotations, positions = landmarks_and_soles(robot.model, inner, self.landmark_ids, self.soles)
+        if self.sole_track is not None:
+            # z of every corner: origin z + (R c)_z, the lowest per sole and frame
+            lowest = np.stack([np.min(positions[i, :, None, 2] + rotations[i, :, 2, :] @ c.T, axis=1)
+                               for i, c in enumerate(self.corners)], axis=1)
+            self.sole_track.append((np.swapaxes(positions, 0, 1), lowest, inner[:, :2].copy()))
         c_lo, c_hi = max(a, self.n_lead), min(b, self.n_lead + self.n_clip)
         errors = None
         if c_hi > c_lo:

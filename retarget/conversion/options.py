@@ -40,6 +40,11 @@ class ConvertOptions:
         lead_out: seconds the last captured posture is held at the end, so the robot comes to rest
             (a trajectory that stops mid-motion cannot be played to its end balanced).
         gamma, k_xi: stabiliser gains (1/s); variable_height: LIPM with variable CoM height.
+        stepping: ``"auto"`` (default): when the person steps and ``stabilise`` is off, the robot
+            steps too (:mod:`retarget.conversion.kinematic_stepping`: the person's footsteps, the
+            stance soles fixed, the legs imitated); with the balance stage on, a stepping clip still
+            holds both feet (balancing through contact changes is not built yet). ``"off"``: a
+            stepping clip holds the legs at the standing posture in either case.
     """
 
     solver: str = "qp"
@@ -57,12 +62,15 @@ class ConvertOptions:
     gamma: float = 0.5
     k_xi: float = 4.0
     variable_height: bool = False
+    stepping: str = "auto"
 
     def validate(self) -> None:
         if self.solver not in ("qp", "pinv"):
             raise OptionError(f"unknown solver {self.solver!r} (use qp or pinv)")
         if self.smoothing not in ("offline", "causal"):
             raise OptionError(f"unknown smoothing {self.smoothing!r} (use offline or causal)")
+        if self.stepping not in ("auto", "off"):
+            raise OptionError(f"unknown stepping mode {self.stepping!r} (use auto or off)")
         if self.kalman_model not in ("cv", "ca"):
             raise OptionError(f"unknown Kalman model {self.kalman_model!r} (use cv or ca)")
         if not self.lead_in >= 0:

@@ -3,7 +3,9 @@
 - the calibration frame the options name (:func:`reference_frame`);
 - how far each foot moves (stepping or not: :class:`retarget.stepping.FootMotion`);
 - the person's leg length (hip to ankle, median over frames, m), which scales the pelvis path;
-- whether frame 0 is a converter's T-pose followed by a jump into the capture (then dropped).
+- whether frame 0 is a converter's T-pose followed by a jump into the capture (then dropped);
+- the feet's heel and toe points and the pelvis path of every frame (:class:`FootTracks`: 21 numbers
+  a frame), from which the contact phases and footsteps of a stepping clip are found.
 
 The pass reads the source chunk by chunk and keeps a few numbers per segment and spooled per-frame
 columns for the medians, so its memory does not grow with the clip; its results equal the
@@ -17,17 +19,38 @@ from dataclasses import dataclass
 import numpy as np
 
 from retarget.calibration import find_tpose_frame, resolve_reference
+from retarget.contacts import foot_points
 from retarget.conversion.sources import MotionSource
 from retarget.errors import InputError
 from retarget.files import SpooledArray, spooled_median
 from retarget.stepping import HORIZONTAL_THRESHOLD, VERTICAL_THRESHOLD, FootMotion
 
-__all__ = ["ClipStatistics", "clip_statistics", "reference_frame"]
+__all__ = ["ClipStatistics", "FootTracks", "clip_statistics", "reference_frame"]
 
 #: Leg length (m) assumed for clips without legs (upper-body trackers): an adult's.
 DEFAULT_LEG_LENGTH = 0.85
 
 _LEG = ("thigh", "shank", "foot")
+
+
+@dataclass(frozen=True)
+class FootTracks:
+    """The person's foot points and pelvis over the clip (world, m; the clip's frames after any
+    dropped leading frame).
+
+    Attributes:
+        heel, toe: (N, 2, 3) the ankle joints and balls of the feet (left, right).
+        valid: (N, 2, 2) bool [frame, side, heel/toe]. pelvis: (N, 3) (zeros without a pelvis).
+    """
+
+    heel: np.ndarray
+    toe: np.ndarray
+    valid: np.ndarray
+    pelvis: np.ndarray
+
+    def dropping(self, k: int) -> FootTracks:
+        """The tracks without the first ``k`` frames."""
+        return FootTracks(self.heel[k:], self.toe[k:], self.valid[k:], self.pelvis[k:])
 
 
 @dataclass(frozen=True)
@@ -39,11 +62,13 @@ class ClipStatistics:
             vertical range (m), and whether the clip steps.
         leg_length: the person's leg length, m (:data:`DEFAULT_LEG_LENGTH` without legs).
         dropped_frames: frames to drop at the start (0 or 1: a T-pose frame added by a converter).
+        tracks: the foot points and pelvis of the clip's frames (after the dropped ones).
     """
 
     feet: FootMotion
     leg_length: float
     dropped_frames: int
+    tracks: FootTracks | None = None
 
 
 def reference_frame(source: MotionSource, calibration: str | int) -> int:
@@ -116,6 +141,7 @@ def clip_statistics(source: MotionSource, ref: int, calibration: str | int) -> C
     legs = {side: SpooledArray() for side in ("left", "right")
             if all(f"{side}_{x}" in source.segments for x in _LEG)}
     steps = SpooledArray()
+    tracks: list[tuple[np.ndarray, ...]] = []
     test_drop, jump, previous = False, 0.0, None
     try:
         for a, part in source.chunks():
@@ -125,6 +151,8 @@ def clip_statistics(source: MotionSource, ref: int, calibration: str | int) -> C
                 if test_drop:
                     jump = np.max(np.linalg.norm(part.positions[1] - part.positions[0], axis=-1))
             feet.add(part)
+            pelvis = part.position("pelvis") if part.has("pelvis") else np.zeros((part.n_frames, 3))
+            tracks.append((*foot_points(part), pelvis))
             for side, column in legs.items():
                 p = [part.position(f"{side}_{x}") for x in _LEG]
                 column.append(np.linalg.norm(p[1] - p[0], axis=1) + np.linalg.norm(p[2] - p[1], axis=1))
@@ -140,4 +168,5 @@ def clip_statistics(source: MotionSource, ref: int, calibration: str | int) -> C
     finally:
         for column in [*legs.values(), steps]:
             column.close()
-    return ClipStatistics(feet.result(), leg, drop)
+    whole = FootTracks(*(np.concatenate([t[i] for t in tracks]) for i in range(4))) if tracks else None
+    return ClipStatistics(feet.result(), leg, drop, None if whole is None else whole.dropping(drop))

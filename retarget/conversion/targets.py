@@ -69,20 +69,23 @@ class TargetMapper:
         robot: the robot. source: the clip. ref: the calibration frame.
         statistics: the clip's :class:`ClipStatistics` (stepping holds the legs; the leg length
             scales the pelvis path).
+        imitate_legs: a stepping clip's legs are imitated (kinematic stepping) instead of held.
 
     Attributes:
         held: chain name -> why it holds the standing posture. warnings: lines to report.
         stepping: whether the clip steps. landmarks: the human fidelity landmarks the clip has.
     """
 
-    def __init__(self, robot: Robot, source: MotionSource, ref: int, statistics: ClipStatistics):
+    def __init__(self, robot: Robot, source: MotionSource, ref: int, statistics: ClipStatistics,
+                 imitate_legs: bool = False):
         calib = source.frames(ref, ref + 1)             # the calibration frame, as frame 0
         self.robot, self.ref = robot, ref
         self.offsets = anatomical_offsets(calib, 0)
         self.standing = robot.joint_positions(robot.q_standing)
         self.stepping = statistics.feet.stepping
-        self.active, self.held, self.warnings = active_chains(robot, self.offsets, self.stepping)
-        self.pelvis_base = "pelvis" in self.offsets and not self.stepping
+        hold_legs = self.stepping and not imitate_legs
+        self.active, self.held, self.warnings = active_chains(robot, self.offsets, hold_legs)
+        self.pelvis_base = "pelvis" in self.offsets and not hold_legs
         self.r_base = standing_base_rotation(robot)
         self.pelvis_ref = (anatomical_rotations(calib, 0, 0, 1, self.offsets, ["pelvis"])["pelvis"][0]
                            if self.pelvis_base else None)

@@ -1,0 +1,180 @@
+"""Kinematic stepping: whole-body IK with both soles on prescribed placements, frame by frame.
+
+A sole in stance is held at its footstep, a swinging sole follows its swing path; both are hard
+equality constraints of the step (6-D each, dead-beat: the sole reaches its frame's placement in one
+frame). The imitation lives in what the soles leave free: the actuated joints track their limited
+targets, the base its position and orientation reference, weighted so the base reference wins over
+the legs' own posture. Joint position and velocity limits are box bounds of the QP, so they hold by
+construction; a frame whose soles cannot be met inside them is solved with the soles in the
+objective (counted in :attr:`SteppingTracker.relaxed_frames`).
+
+Per frame k (dt = 1 / fps), from q_{k-1}:
+
+1. v = argmin sum_i w_i (v_i - v*_i)^2 subject to J_s v = -log6(T_s^-1 T_s(q))/dt for both soles s
+   and the joint bounds, with v* the velocity that reaches every target in one frame (base linear
+   velocity in the base frame, base angular velocity, joint rates);
+2. q_k = integrate(q_{k-1}, v dt), then Gauss-Newton corrections (the same weights, the same bounds
+   on the frame's total motion) until both soles are within ``tolerance`` of their placements.
+
+Frames: world z up, ground z = 0; sole placements are the sole frames' (origin on the sole plane),
+positions (3,) m and yaw rad about z (the soles are flat: roll = pitch = 0). Shapes: joints (J,) in
+``Robot.joint_names`` order, q (nq,), v (nv,).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ik.limits import Bounds, Constraint, JointVelocityLimit
+from ik.robot import Robot
+from ik.solvers import QPSolver
+from ik.tasks import Configuration
+
+__all__ = ["SteppingTracker", "SteppingWeights", "sole_placement"]
+
+
+@dataclass(frozen=True)
+class SteppingWeights:
+    """Weights of the imitation objective (per squared m/s or rad/s of the model velocity).
+
+    Attributes:
+        base_position, base_orientation: the base's reference (the person's pelvis, scaled).
+        legs: the leg joints' own targets (what the soles and the base leave free).
+        joints: every other actuated joint (the upper body: met exactly unless a bound stops it).
+    """
+
+    base_position: float = 100.0
+    base_orientation: float = 10.0
+    legs: float = 0.05
+    joints: float = 1.0
+
+
+def sole_placement(position: np.ndarray, yaw: float) -> pin.SE3:
+    """The flat sole placement at ``position`` (3,) m (world) with heading ``yaw`` rad."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.asarray(position, dtype=float))
+
+
+class SteppingTracker:
+    """Frame-by-frame kinematic stepping (see the module docstring).
+
+    Args:
+        robot: the robot. fps: frame rate, Hz. q_start: (nq,) the first configuration.
+        weights: the imitation weights. tolerance: sole placement accuracy, m (and rad).
+        leg_joints: (L,) velocity indices of the leg joints (default: every joint on a chain from
+            the base to a sole).
+    """
+
+    def __init__(self, robot: Robot, fps: float, q_start: np.ndarray, weights: SteppingWeights | None = None,
+                 tolerance: float = 1e-6, leg_joints: np.ndarray | None = None):
+        self.robot, self.model, self.fps, self.dt = robot, robot.model, float(fps), 1.0 / float(fps)
+        self.weights = weights or SteppingWeights()
+        self.tolerance = tolerance
+        self.config = Configuration(self.model, q_start)
+        self.q = self.config.q.copy()
+        self.limit = JointVelocityLimit(robot.idx_q, robot.idx_v, robot.lower, robot.upper,
+                                        robot.velocity_limit,
+                                        self.model.nv)
+        self.frames = list(robot.sole_frame_ids.values())
+        self.corners = [robot.profile.soles[side].corners() for side in robot.sole_frame_ids]
+        legs = _leg_velocity_indices(self.model, self.frames) if leg_joints is None else leg_joints
+        w = np.full(self.model.nv, self.weights.joints)
+        w[:3], w[3:6] = self.weights.base_position, self.weights.base_orientation
+        w[np.asarray(legs, dtype=int)] = self.weights.legs
+        self.w = w
+        self.solver, self.corrector = QPSolver(), QPSolver()
+        self.relaxed_frames = 0
+        self.worst_sole_error = 0.0
+
+    def step(self, joint_target: np.ndarray, base_position: np.ndarray, base_rotation: np.ndarray,
+             soles: list[pin.SE3], stance: list[bool] | None = None) -> np.ndarray:
+        """Move one frame: the configuration (nq,) with the soles at ``soles`` (one placement per
+        sole, in ``Robot.sole_frame_ids`` order) that best imitates the joint targets (J,) rad and
+        the base reference (position (3,) m, rotation (3, 3), world).
+
+        ``stance`` (one flag per sole, default all True) says which soles stand: where the soles
+        cannot all be met inside the joint bounds, the swinging ones give way first (their rows
+        move into the objective, their corners kept above the floor), then the standing ones."""
+        c, dt = self.config, self.dt
+        stance = [True] * len(self.frames) if stance is None else list(stance)
+        order = [i for i, s in enumerate(stance) if not s] + [i for i, s in enumerate(stance) if s]
+        soft = 6 * (len(order) - sum(stance))
+        bounds = self.limit.compute_bounds(c.q, self.fps)
+        a, b = self._sole_rows(soles, order)
+        v_star = self._reaching_velocity(c.q, joint_target, base_position, base_rotation)
+        floor = self._floor_rows(order[:soft // 6], 0.0)
+        result = self.solver.solve(a, b / dt, v_star, bounds, self.w, com_rows=soft, inequalities=floor)
+        relaxed = result.relaxed
+        start = c.q
+        total = result.velocity * dt
+        q = pin.integrate(self.model, start, total)
+        for _ in range(4):
+            c.update(q)
+            a, b = self._sole_rows(soles, order)
+            if np.max(np.abs(b[soft:]), initial=0.0) <= self.tolerance and (
+                    relaxed or np.max(np.abs(b[:soft]), initial=0.0) <= self.tolerance):
+                break
+            lo = np.maximum(bounds.lower * dt - total, -np.inf)
+            hi = np.minimum(bounds.upper * dt - total, np.inf)
+            fix = self.corrector.solve(a, b, np.zeros_like(total), Bounds(lo, hi), self.w, com_rows=soft,
+                                       inequalities=self._floor_rows(order[:soft // 6], 1.0))
+            relaxed = relaxed or fix.relaxed
+            total = total + fix.velocity
+            q = pin.integrate(self.model, start, total)
+        else:
+            c.update(q)
+        missed = np.abs(self._sole_rows(soles, order)[1][soft:])
+        self.worst_sole_error = max(self.worst_sole_error, float(np.max(missed, initial=0.0)))
+        self.relaxed_frames += int(relaxed)
+        self.q = c.q.copy()
+        return self.q
+
+    def _sole_rows(self, soles: list[pin.SE3], order: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The soles' Jacobians (6S, nv) (LOCAL) and minus their errors (6S,) [m, rad], in ``order``."""
+        c = self.config
+        rows = [c.frame_jacobian(self.frames[i]) for i in order]
+        errors = [pin.log6(soles[i].actInv(c.frame_placement(self.frames[i]))).vector for i in order]
+        return np.vstack(rows), -np.concatenate(errors)
+
+    def _floor_rows(self, sides: list[int], per: float) -> tuple[Constraint, ...]:
+        """Every corner of the soles ``sides`` at or above z = 0 after the step: ``-J_z v <= z / u``
+        with u = dt for a velocity (``per`` 0) or 1 for a displacement (``per`` 1)."""
+        if not sides:
+            return ()
+        c = self.config
+        unit = 1.0 if per else self.dt
+        g, h = [], []
+        for i in sides:
+            placement = c.frame_placement(self.frames[i])
+            jac = c.frame_jacobian(self.frames[i])
+            for corner in self.corners[i]:
+                row = placement.rotation[2] @ (jac[:3] - pin.skew(corner) @ jac[3:])
+                g.append(-row)
+                h.append((placement.translation[2] + placement.rotation[2] @ corner) / unit)
+        return (Constraint(np.array(g), np.array(h)),)
+
+    def _reaching_velocity(self, q: np.ndarray, joint_target: np.ndarray, base_position: np.ndarray,
+                           base_rotation: np.ndarray) -> np.ndarray:
+        """v* (nv,): the velocity that reaches every target in one frame."""
+        robot, fps = self.robot, self.fps
+        v = np.zeros(self.model.nv)
+        rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+        v[:3] = rot.T @ (np.asarray(base_position) - q[:3]) * fps
+        v[3:6] = pin.log3(rot.T @ np.asarray(base_rotation)) * fps
+        v[robot.idx_v] = (np.asarray(joint_target) - q[robot.idx_q]) * fps
+        return v
+
+
+def _leg_velocity_indices(model: pin.Model, sole_frames: list[int]) -> np.ndarray:
+    """Velocity indices of the joints between the base and any sole frame (the legs)."""
+    out: set[int] = set()
+    for f in sole_frames:
+        j = model.frames[f].parentJoint
+        while j > 1:                                   # joint 1 is the free flyer
+            joint = model.joints[j]
+            out.update(range(joint.idx_v, joint.idx_v + joint.nv))
+            j = model.parents[j]
+    return np.array(sorted(out), dtype=int)

@@ -1,0 +1,164 @@
+"""The kinematic stepping stage of a conversion: the person's contact phases -> robot footsteps ->
+whole-body IK with the soles on them (:class:`ik.stepping.SteppingTracker`), chunk by chunk.
+
+Used when the clip steps and the balance stage is off (``stabilise=False``, ``stepping="auto"``):
+the legs are imitated, every stance sole is flat on z = 0 and fixed for its whole stance, the
+swinging sole follows its swing path (:mod:`retarget.footsteps`), and the joint limits hold by
+construction. The plan is made once from the clip's foot tracks (:class:`ClipStatistics.tracks`)
+and laid on the output timeline: during the lead-in the soles stand where the robot stands, during
+the held end on their last footsteps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ik.robot import Robot
+from ik.stepping import SteppingTracker, sole_placement
+from retarget.contacts import ContactPhases, detect_contacts
+from retarget.conversion.statistics import ClipStatistics
+from retarget.conversion.stepping_figures import path_length, stepping_figures
+from retarget.footsteps import FootstepPlan, StepLimits, plan_footsteps
+
+__all__ = ["NO_CONTACT_MESSAGE", "ChunkedStepping", "SteppingPlan", "plan_stepping", "step_limits"]
+
+NO_CONTACT_MESSAGE = ("stepping: the person's feet never rest on the detected ground (both feet need a "
+                      "stance phase); feet held fixed instead, lower-body motion not imitated")
+
+#: Smallest swing height of a robot sole, m.
+MIN_CLEARANCE = 0.04
+#: Share of the straight-leg reach a footstep may use.
+REACH_SHARE = 0.9
+#: The hip height (share of the standing one) the reach is measured at: a long step lowers the base.
+CROUCH = 0.92
+
+
+@dataclass(frozen=True)
+class SteppingPlan:
+    """The footstep plan on the output timeline (N = lead-in + clip + held end frames).
+
+    Attributes:
+        sole_positions: (N, 2, 3) sole origins (left, right), world, m. sole_yaws: (N, 2) rad.
+        contacts: (N, 2) bool, the robot's soles in stance. human_contacts: (N, 2) bool, the person's
+            feet (the lead-in and held end: as at the clip's first and last frame).
+        base_xy: (N, 2) the base reference, world, m.
+        footsteps: (K, 9) :data:`retarget.footsteps.FOOTSTEP_COLUMNS`, frames of the output timeline.
+        phases: the person's contact phases (clip frames). plan: the clip's footstep plan.
+        scale: the robot/person leg-length ratio.
+    """
+
+    sole_positions: np.ndarray
+    sole_yaws: np.ndarray
+    contacts: np.ndarray
+    human_contacts: np.ndarray
+    base_xy: np.ndarray
+    footsteps: np.ndarray
+    phases: ContactPhases
+    plan: FootstepPlan
+    scale: float
+
+
+def standing_soles(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The soles of the standing configuration: origins (2, 3) m and yaws (2,) rad (left, right)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_standing)
+    placements = [data.oMf[robot.sole_frame_ids[side]] for side in ("left", "right")]
+    return (np.array([m.translation for m in placements]),
+            np.array([np.arctan2(m.rotation[1, 0], m.rotation[0, 0]) for m in placements]))
+
+
+def step_limits(robot: Robot) -> StepLimits:
+    """A robot's :class:`retarget.footsteps.StepLimits` from its model and profile: the reach from
+    the straight leg (hip to sole at the anatomical neutral) with the hip at :data:`CROUCH` times
+    its standing height."""
+    model, data = robot.model, robot.model.createData()
+    reach = []
+    for q in (robot.q_neutral, robot.q_standing):
+        pin.framesForwardKinematics(model, data, q)
+        hip = data.oMi[model.getJointId(robot.profile.landmarks["left_hip"])].translation
+        sole = data.oMf[robot.sole_frame_ids["left"]].translation
+        reach.append(hip - sole)
+    straight, standing = float(np.linalg.norm(reach[0])), CROUCH * float(reach[1][2])
+    per_leg = np.sqrt(max(straight**2 - standing**2, 0.0))
+    x0 = min(s.x[0] for s in robot.profile.soles.values())
+    x1 = max(s.x[1] for s in robot.profile.soles.values())
+    half = max(max(abs(s.y[0]), abs(s.y[1])) for s in robot.profile.soles.values())
+    return StepLimits(reach=REACH_SHARE * 2.0 * per_leg, separation=2.0 * half + 0.02,
+                      clearance=MIN_CLEARANCE,
+                      sole=(x0, x1, -half, half))
+
+
+def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float, n_lead: int, n_clip: int,
+                  n_out: int) -> SteppingPlan | None:
+    """The clip's stepping plan on the output timeline, or None when the person's feet are never
+    both found on the ground (:data:`NO_CONTACT_MESSAGE`: the conversion holds the feet instead)."""
+    tracks = stats.tracks
+    if tracks is None or not tracks.valid[:, :, 0].any(axis=0).all():
+        return None
+    phases = detect_contacts(tracks.heel, tracks.toe, tracks.valid, fps)
+    if not phases.stance.any(axis=0).all():
+        return None
+    soles, yaws = standing_soles(robot)
+    plan = plan_footsteps(phases, tracks.heel, tracks.toe, tracks.valid, tracks.pelvis, scale, soles, yaws,
+                          robot.q_standing[:3], step_limits(robot))
+
+    def framed(lead, clip):
+        return np.concatenate([np.repeat(lead[None], n_lead, axis=0), clip,
+                               np.repeat(clip[-1:], n_out, axis=0)])
+
+    footsteps = plan.footsteps.copy()
+    footsteps[:, 4:6] += n_lead
+    footsteps[footsteps[:, 4] == n_lead, 4] = 0                 # standing from the lead-in on
+    last = {int(s): i for i, s in enumerate(footsteps[:, 0])}
+    for i in last.values():
+        footsteps[i, 5] = n_lead + n_clip + n_out - 1           # the held end stands on the last ones
+    return SteppingPlan(
+        sole_positions=framed(np.column_stack([soles[:, :2], np.zeros(2)]), plan.positions),
+        sole_yaws=framed(yaws, plan.yaws), contacts=framed(np.ones(2, dtype=bool), plan.contacts),
+        human_contacts=framed(phases.stance[0], phases.stance),
+        base_xy=framed(robot.q_standing[:2], plan.base_xy), footsteps=footsteps, phases=phases, plan=plan,
+        scale=scale)
+
+
+class ChunkedStepping:
+    """:class:`ik.stepping.SteppingTracker` across chunks: output frame k from its limited posture,
+    base reference and the plan's sole placements; frame 0 is stepped from the standing base."""
+
+    def __init__(self, robot: Robot, fps: float, plan: SteppingPlan):
+        self.robot, self.fps, self.plan = robot, fps, plan
+        self.tracker: SteppingTracker | None = None
+
+    def run(self, a: int, positions: np.ndarray, base_positions: np.ndarray,
+            rotations: np.ndarray) -> np.ndarray:
+        """Configurations (n, nq) of output frames a .. a+n-1 from their limited joint positions
+        (n, J) rad, base references (n, 3) m (only z is used: x, y come from the plan) and base
+        orientations (n, 3, 3)."""
+        robot, plan = self.robot, self.plan
+        if self.tracker is None:
+            q = robot.q_standing.copy()
+            q[robot.idx_q] = positions[0]
+            q[:3] = robot.q_standing[:3]
+            self.tracker = SteppingTracker(robot, self.fps, q)
+        out = np.empty((len(positions), robot.model.nq))
+        for i in range(len(positions)):
+            k = a + i
+            base = np.array([plan.base_xy[k, 0], plan.base_xy[k, 1], base_positions[i, 2]])
+            soles = [sole_placement(plan.sole_positions[k, s], plan.sole_yaws[k, s]) for s in (0, 1)]
+            out[i] = self.tracker.step(positions[i], base, rotations[i], soles, list(plan.contacts[k]))
+        return out
+
+
+def plan_figures(plan: SteppingPlan, evaluation, stats: ClipStatistics, fps: float, n_lead: int,
+                 n_clip: int) -> dict:
+    """The stepping figures (:func:`retarget.conversion.stepping_figures.stepping_figures`) of a
+    conversion from its plan and the soles and base its evaluation tracked
+    (:attr:`retarget.conversion.evaluation.TrajectoryEvaluation.sole_track`)."""
+    positions, lowest, base = (np.concatenate([t[i] for t in evaluation.sole_track]) for i in range(3))
+    person = plan.scale * path_length(stats.tracks.pelvis[:, :2], fps)
+    figures = stepping_figures(positions, lowest, plan.contacts, plan.human_contacts, base, person, fps,
+                               slice(n_lead, n_lead + n_clip))
+    figures["footsteps_adjusted"] = plan.plan.adjusted
+    return figures

@@ -1,0 +1,340 @@
+"""Robot footsteps from the person's, and the sole paths between them.
+
+Each stance phase of a human foot (:class:`retarget.contacts.ContactPhases`) becomes one robot
+footstep: a flat sole placement on z = 0, (x, y) m and yaw rad in the robot's world. The step is
+placed from the person's step relative to a reference footprint, the other foot's when it is on
+the ground at touch-down (walking), else the same foot's previous one (hops), expressed in that
+footprint's frame: forward and turning as the person, scaled by the robot/person leg-length ratio
+s; sideways the robot's own stance width plus s times the person's deviation from theirs. Then the
+step is kept within the leg's reach (the largest distance between the two soles), at least a
+minimum lateral separation from the other sole and clear of its rectangle (separating-axis test).
+Timing is the person's.
+
+Between lift-off and touch-down a sole rises by ``h * 64 tau^3 (1 - tau)^3`` (clearance h at
+mid-swing; zero velocity and acceleration at both ends) and, once it is off the floor, moves
+horizontally and turns by a quintic in time (:func:`swing_profile`); it is flat all the way and
+lands flat, vertically and at rest.
+
+The base reference follows the feet as the person's pelvis follows theirs: the pelvis offset from
+the midpoint of the two feet, in the feet's mean heading frame, scaled by s and added to the robot's
+standing offset.
+
+Frames: world z up; the person's points are the reader's world (normalised: z up, m), the robot's
+the conversion's world (the standing soles at frame 0). Frame indices are the clip's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from retarget.contacts import ContactPhases
+
+__all__ = ["FOOTSTEP_COLUMNS", "FootstepPlan", "StepLimits", "plan_footsteps", "rectangles_overlap"]
+
+#: Columns of :attr:`FootstepPlan.footsteps` (and of the trajectory file's ``footsteps``).
+FOOTSTEP_COLUMNS = ("side", "x", "y", "yaw", "first_frame", "last_frame", "person_x", "person_y",
+                    "person_yaw")
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """What a robot footstep must respect.
+
+    Attributes:
+        reach: the largest horizontal distance between the two sole origins, m.
+        separation: the smallest lateral distance of a sole origin from the other sole's, in that
+            sole's frame, m (no crossing).
+        clearance: the smallest swing height, m. sole: (x0, x1, y0, y1) the sole rectangle in its
+            frame, m. gap: the smallest distance kept between the two rectangles, m.
+        max_turn: the largest yaw between the two soles, rad.
+    """
+
+    reach: float
+    separation: float
+    clearance: float
+    sole: tuple[float, float, float, float]
+    gap: float = 0.01
+    max_turn: float = np.radians(60.0)
+
+
+@dataclass(frozen=True)
+class FootstepPlan:
+    """The robot's footsteps and, per clip frame, where its soles are.
+
+    Attributes:
+        footsteps: (K, 9) rows of :data:`FOOTSTEP_COLUMNS` (side 0 left, 1 right; frames inclusive;
+            the person's footprint mapped into the robot's world and scaled, for comparison).
+        positions: (N, 2, 3) sole origins (left, right), world, m. yaws: (N, 2) rad.
+        contacts: (N, 2) bool, the sole is on its footstep (stance).
+        base_xy: (N, 2) the base reference, world, m.
+        adjusted: footsteps moved by the limits (reach, separation, overlap, turn).
+    """
+
+    footsteps: np.ndarray
+    positions: np.ndarray
+    yaws: np.ndarray
+    contacts: np.ndarray
+    base_xy: np.ndarray
+    adjusted: int = 0
+
+
+def _rot(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def rectangle_corners(xy: np.ndarray, yaw: float, sole: tuple[float, float, float, float],
+                      grow: float = 0.0) -> np.ndarray:
+    """(4, 2) corners of a sole rectangle (x0, x1, y0, y1 in its frame, grown by ``grow`` m) placed at
+    ``xy`` (2,) with heading ``yaw``."""
+    x0, x1, y0, y1 = sole
+    x0, x1, y0, y1 = x0 - grow, x1 + grow, y0 - grow, y1 + grow
+    local = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    return local @ _rot(yaw).T + xy
+
+
+def rectangles_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two convex quadrilaterals (4, 2) overlap (separating-axis test)."""
+    for poly in (a, b):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for nx, ny in np.stack([edges[:, 1], -edges[:, 0]], axis=1):
+            axis = np.array([nx, ny])
+            pa, pb = a @ axis, b @ axis
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return False
+    return True
+
+
+def footprints(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: np.ndarray) -> list[tuple]:
+    """The person's footprints: per stance phase (side, first, last, xy (2,), yaw), in time order.
+
+    The point of a foot is the midpoint of heel and toe (the heel without toes), its heading the
+    heel-to-toe direction (the previous heading without toes); both the median over the stance.
+    """
+    out = []
+    for side in (0, 1):
+        yaw_prev = 0.0
+        for first, last in phases.intervals(side):
+            sl = slice(first, last + 1)
+            ok_h, ok_t = valid[sl, side, 0], valid[sl, side, 1]
+            h, t = heel[sl, side, :2], toe[sl, side, :2]
+            both = ok_h & ok_t
+            if both.any():
+                mid = 0.5 * (h[both] + t[both])
+                d = t[both] - h[both]
+                yaw = float(np.arctan2(np.median(d[:, 1]), np.median(d[:, 0])))
+            else:
+                pts = h[ok_h] if ok_h.any() else t[ok_t] if ok_t.any() else heel[first:first + 1, side, :2]
+                mid, yaw = pts, yaw_prev
+            yaw_prev = yaw
+            out.append((side, first, last, np.median(mid, axis=0), yaw))
+    out.sort(key=lambda r: (r[1], r[0]))
+    return out
+
+
+def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: np.ndarray,
+                   pelvis: np.ndarray, scale: float, standing_soles: np.ndarray, standing_yaws: np.ndarray,
+                   standing_base: np.ndarray, limits: StepLimits) -> FootstepPlan:
+    """Plan the robot's footsteps and sole paths for a clip.
+
+    Args:
+        phases: the person's contact phases (N frames). heel, toe: (N, 2, 3) foot points (left,
+            right), world, m. valid: (N, 2, 2) bool [frame, side, heel/toe]. pelvis: (N, 3) m.
+        scale: robot/person leg-length ratio. standing_soles: (2, 3) the robot's soles at frame 0,
+            standing_yaws: (2,) rad; standing_base: (3,) its base, m (world).
+        limits: the robot's :class:`StepLimits`.
+    """
+    n = len(phases.stance)
+    prints = footprints(phases, heel, toe, valid)
+    person0 = _person_start(prints, heel, toe, valid)
+    # each foot's turn-out at the start (its heading minus the feet's mean heading) is the person's,
+    # not a step: headings are taken relative to it
+    mean0 = float(np.arctan2(np.sin(person0[0][1]) + np.sin(person0[1][1]),
+                             np.cos(person0[0][1]) + np.cos(person0[1][1])))
+    turn_out = {side: float(_wrap(person0[side][1] - mean0)) for side in (0, 1)}
+    person0 = {side: (person0[side][0], mean0) for side in (0, 1)}
+    prints = [(side, first, last, xy, float(_wrap(yaw - turn_out[side])))
+              for side, first, last, xy, yaw in prints]
+    robot_prints: dict[int, tuple[np.ndarray, float]] = {0: (standing_soles[0, :2], float(standing_yaws[0])),
+                                                        1: (standing_soles[1, :2], float(standing_yaws[1]))}
+    person_prints = dict(person0)
+    width_p = _lateral(person0[0], person0[1])            # the left foot's distance left of the right
+    width_r = _lateral(robot_prints[0], robot_prints[1])
+    align = _alignment(person0, robot_prints, scale)
+    rows, adjusted, started = [], 0, set()
+    settle = int(round(0.15 * phases.fps))
+    for side, first, last, xy, yaw in prints:
+        other = 1 - side
+        grounded_other = _stance_at(phases, other, first)
+        ref_side = other if grounded_other else side
+        p_ref, r_ref = person_prints[ref_side], robot_prints[ref_side]
+        d = _rot(-p_ref[1]) @ (xy - p_ref[0])
+        if ref_side != side:
+            sigma = 1.0 if side == 0 else -1.0
+            d_r = np.array([scale * d[0], sigma * width_r + scale * (d[1] - sigma * width_p)])
+        else:
+            d_r = scale * d
+        yaw_r = r_ref[1] + float(_wrap(yaw - p_ref[1]))
+        xy_r = r_ref[0] + _rot(r_ref[1]) @ d_r
+        if side not in started and first <= settle:
+            xy_r, yaw_r = robot_prints[side]             # standing on it from the start
+            first = 0
+        else:
+            xy_r, yaw_r, moved = _within_limits(xy_r, yaw_r, side, robot_prints[other], limits)
+            adjusted += moved
+        started.add(side)
+        robot_prints[side] = (xy_r, yaw_r)
+        person_prints[side] = (xy, yaw)
+        hx, hy, hyaw = align(xy, yaw)
+        rows.append([side, xy_r[0], xy_r[1], yaw_r, first, last, hx, hy, hyaw])
+    footsteps = np.array(rows, dtype=float).reshape(-1, len(FOOTSTEP_COLUMNS))
+    positions, yaws, contacts = sole_paths(footsteps, n, standing_soles, standing_yaws, phases, heel, toe,
+                                           scale, limits.clearance)
+    base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base)
+    return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, adjusted)
+
+
+def _person_start(prints, heel, toe, valid) -> dict[int, tuple[np.ndarray, float]]:
+    """Each foot's first footprint (xy, yaw): its first stance's, else where it is at frame 0."""
+    start = {}
+    for side in (0, 1):
+        first = next((p for p in prints if p[0] == side), None)
+        if first is not None:
+            start[side] = (first[3], first[4])
+        else:
+            start[side] = (0.5 * (heel[0, side, :2] + toe[0, side, :2]) if valid[0, side].all()
+                           else heel[0, side, :2], 0.0)
+    return start
+
+
+def _lateral(a: tuple[np.ndarray, float], b: tuple[np.ndarray, float]) -> float:
+    """How far footprint ``a`` lies to the left of footprint ``b``, in b's frame (m)."""
+    return float((_rot(-b[1]) @ (a[0] - b[0]))[1])
+
+
+def _stance_at(phases: ContactPhases, side: int, frame: int) -> bool:
+    return bool(phases.stance[frame, side])
+
+
+def _alignment(person0, robot0, scale: float):
+    """The map person world -> robot world that takes the person's first footprints' midpoint and
+    mean heading onto the robot's standing soles', scaling by ``scale``: (xy, yaw) -> (x, y, yaw)."""
+    pm = 0.5 * (person0[0][0] + person0[1][0])
+    rm = 0.5 * (robot0[0][0] + robot0[1][0])
+    turn = float(_wrap(0.5 * (robot0[0][1] + robot0[1][1]) - 0.5 * (person0[0][1] + person0[1][1])))
+
+    def align(xy: np.ndarray, yaw: float) -> tuple[float, float, float]:
+        x, y = rm + scale * (_rot(turn) @ (xy - pm))
+        return float(x), float(y), float(_wrap(yaw + turn))
+    return align
+
+
+def _within_limits(xy: np.ndarray, yaw: float, side: int, other: tuple[np.ndarray, float],
+                   limits: StepLimits) -> tuple[np.ndarray, float, int]:
+    """The footstep moved to respect the limits relative to the other sole: turn, reach, lateral
+    separation, no overlap. Returns (xy, yaw, 1 if moved else 0)."""
+    o_xy, o_yaw = other
+    moved = 0
+    turn = float(_wrap(yaw - o_yaw))
+    if abs(turn) > limits.max_turn:
+        yaw, moved = o_yaw + np.sign(turn) * limits.max_turn, 1
+    sigma = 1.0 if side == 0 else -1.0
+    d = _rot(-o_yaw) @ (xy - o_xy)
+    if sigma * d[1] < limits.separation:
+        d[1], moved = sigma * limits.separation, 1
+    dist = float(np.linalg.norm(d))
+    if dist > limits.reach:
+        # shorten forward first, keeping the lateral separation
+        lat = sigma * max(sigma * d[1], limits.separation)
+        fwd = np.sign(d[0]) * np.sqrt(max(limits.reach**2 - lat**2, 0.0))
+        d, moved = np.array([fwd if abs(fwd) < abs(d[0]) else d[0], lat]), 1
+    for _ in range(60):
+        a = rectangle_corners(o_xy + _rot(o_yaw) @ d, yaw, limits.sole, limits.gap / 2)
+        b = rectangle_corners(o_xy, o_yaw, limits.sole, limits.gap / 2)
+        if not rectangles_overlap(a, b):
+            break
+        d, moved = d + np.array([0.0, sigma * 0.005]), 1
+    return o_xy + _rot(o_yaw) @ d, float(yaw), moved
+
+
+#: Share of a swing at each end in which the sole only rises (lift-off) or only descends (touch-down).
+VERTICAL_SHARE = 0.15
+
+
+def swing_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal blend and height shape at tau in [0, 1] (the swing's share of time).
+
+    The height shape is ``64 t^3 (1 - t)^3`` (1 at mid-swing); the horizontal blend is the quintic
+    ``10 s^3 - 15 s^4 + 6 s^5`` of ``s = (t - d) / (1 - 2 d)`` clipped to [0, 1], d =
+    :data:`VERTICAL_SHARE`: the sole lifts before it moves and lands vertically. Both have zero
+    velocity and acceleration at the ends."""
+    tau = np.clip(tau, 0.0, 1.0)
+    s = np.clip((tau - VERTICAL_SHARE) / (1.0 - 2.0 * VERTICAL_SHARE), 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2), 64.0 * tau**3 * (1 - tau) ** 3
+
+
+def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standing_yaws: np.ndarray,
+               phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, scale: float,
+               clearance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per frame the sole origins (N, 2, 3), yaws (N, 2) and stance flags (N, 2) of a footstep list.
+
+    A foot rests on its latest footstep (the standing sole before its first) and swings towards its
+    next one from the previous stance's last frame to the next one's first; its swing height is the
+    larger of ``clearance`` and ``scale`` times the person's foot rise in that swing (the foot's lower
+    point, heel or toes, above its median height in stance). A foot whose
+    last stance ends before the clip does stays down (the robot ends standing)."""
+    positions = np.zeros((n, 2, 3))
+    yaws = np.zeros((n, 2))
+    contacts = np.ones((n, 2), dtype=bool)
+    low = np.minimum(heel[..., 2], toe[..., 2])           # (N, 2) the foot's lower point, m
+    rest = [float(np.median(low[phases.stance[:, s], s])) if phases.stance[:, s].any() else phases.ground
+            for s in (0, 1)]
+    for side in (0, 1):
+        xy, yaw, lift = standing_soles[side, :2], float(standing_yaws[side]), 0
+        positions[:, side, :2], yaws[:, side] = xy, yaw
+        for row in footsteps[footsteps[:, 0] == side]:
+            first, last = int(row[4]), int(row[5])
+            new_xy, new_yaw = row[1:3], float(row[3])
+            if first > lift:
+                k = np.arange(lift, first + 1)
+                blend, bump = swing_profile((k - lift) / (first - lift))
+                rise = max(float(np.max(low[k, side])) - rest[side], 0.0)
+                positions[k, side, :2] = xy + blend[:, None] * (new_xy - xy)
+                positions[k, side, 2] = max(clearance, scale * rise) * bump
+                yaws[k, side] = yaw + blend * float(_wrap(new_yaw - yaw))
+                contacts[lift + 1:first, side] = False
+            positions[first:, side, :2], positions[first:, side, 2] = new_xy, 0.0
+            yaws[first:, side] = new_yaw
+            xy, yaw, lift = new_xy, new_yaw, last
+    return positions, yaws, contacts
+
+
+def _base_reference(positions: np.ndarray, yaws: np.ndarray, heel: np.ndarray, toe: np.ndarray,
+                    valid: np.ndarray, pelvis: np.ndarray, scale: float,
+                    standing_base: np.ndarray) -> np.ndarray:
+    """(N, 2) base xy: the robot's sole midpoint plus the person's pelvis-from-feet offset (in the
+    feet's mean heading frame, scaled), relative to the standing offsets of frame 0."""
+    n = len(positions)
+    both = valid.all(axis=2)
+    feet = np.where(both[..., None], 0.5 * (heel[..., :2] + toe[..., :2]), heel[..., :2])
+    d = toe[..., :2] - heel[..., :2]
+    p_yaw = np.where(both, np.arctan2(d[..., 1], d[..., 0]), 0.0)
+    p_head = np.arctan2(np.sin(p_yaw).sum(axis=1), np.cos(p_yaw).sum(axis=1))
+    p_mid = feet.mean(axis=1)
+    r_mid = positions[:, :, :2].mean(axis=1)
+    r_head = np.arctan2(np.sin(yaws).sum(axis=1), np.cos(yaws).sum(axis=1))
+    offset_p = np.einsum("nji,nj->ni", _rots(p_head), pelvis[:, :2] - p_mid)      # R^T (pelvis - mid)
+    offset_r0 = _rot(-r_head[0]) @ (standing_base[:2] - r_mid[0])
+    local = offset_r0 + scale * (offset_p - offset_p[0])
+    return r_mid + np.einsum("nij,nj->ni", _rots(r_head), local)[:n]
+
+
+def _rots(yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
