@@ -36,6 +36,12 @@ from ik.tasks import Configuration
 __all__ = ["SteppingTracker", "SteppingWeights", "sole_placement"]
 
 
+#: Weight of a swinging sole's rows when they cannot all be met (per squared m/s or rad/s).
+SWING_WEIGHT = 10.0
+#: Bounds of the base velocity (3 linear m/s, 3 angular rad/s, base frame).
+BASE_SPEED = np.array([4.0, 4.0, 4.0, 8.0, 8.0, 8.0])
+
+
 @dataclass(frozen=True)
 class SteppingWeights:
     """Weights of the imitation objective (per squared m/s or rad/s of the model velocity).
@@ -86,6 +92,9 @@ class SteppingTracker:
         w[np.asarray(legs, dtype=int)] = self.weights.legs
         self.w = w
         self.solver, self.corrector = QPSolver(), QPSolver()
+        # a swing sole that cannot be reached lags: its rows, scaled by this, weigh SWING_WEIGHT in
+        # the objective (less than the base reference), the standing soles' the solver's relax weight
+        self.swing_scale = np.sqrt(SWING_WEIGHT / self.solver.relax_weight)
         self.relaxed_frames = 0
         self.worst_sole_error = 0.0
 
@@ -103,7 +112,8 @@ class SteppingTracker:
         order = [i for i, s in enumerate(stance) if not s] + [i for i, s in enumerate(stance) if s]
         soft = 6 * (len(order) - sum(stance))
         bounds = self.limit.compute_bounds(c.q, self.fps)
-        a, b = self._sole_rows(soles, order)
+        bounds.lower[:6], bounds.upper[:6] = -BASE_SPEED, BASE_SPEED
+        a, b = self._sole_rows(soles, order, soft // 6)
         v_star = self._reaching_velocity(c.q, joint_target, base_position, base_rotation)
         floor = self._floor_rows(order[:soft // 6], 0.0)
         result = self.solver.solve(a, b / dt, v_star, bounds, self.w, com_rows=soft, inequalities=floor)
@@ -113,7 +123,7 @@ class SteppingTracker:
         q = pin.integrate(self.model, start, total)
         for _ in range(4):
             c.update(q)
-            a, b = self._sole_rows(soles, order)
+            a, b = self._sole_rows(soles, order, soft // 6)
             if np.max(np.abs(b[soft:]), initial=0.0) <= self.tolerance and (
                     relaxed or np.max(np.abs(b[:soft]), initial=0.0) <= self.tolerance):
                 break
@@ -132,12 +142,17 @@ class SteppingTracker:
         self.q = c.q.copy()
         return self.q
 
-    def _sole_rows(self, soles: list[pin.SE3], order: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        """The soles' Jacobians (6S, nv) (LOCAL) and minus their errors (6S,) [m, rad], in ``order``."""
+    def _sole_rows(self, soles: list[pin.SE3], order: list[int],
+                   swinging: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """The soles' Jacobians (6S, nv) (LOCAL) and minus their errors (6S,) [m, rad], in ``order``;
+        the first ``swinging`` soles' rows scaled by :attr:`swing_scale`."""
         c = self.config
         rows = [c.frame_jacobian(self.frames[i]) for i in order]
         errors = [pin.log6(soles[i].actInv(c.frame_placement(self.frames[i]))).vector for i in order]
-        return np.vstack(rows), -np.concatenate(errors)
+        a, b = np.vstack(rows), -np.concatenate(errors)
+        a[:6 * swinging] *= self.swing_scale
+        b[:6 * swinging] *= self.swing_scale
+        return a, b
 
     def _floor_rows(self, sides: list[int], per: float) -> tuple[Constraint, ...]:
         """Every corner of the soles ``sides`` at or above z = 0 after the step: ``-J_z v <= z / u``

@@ -69,6 +69,8 @@ class FootstepPlan:
         positions: (N, 2, 3) sole origins (left, right), world, m. yaws: (N, 2) rad.
         contacts: (N, 2) bool, the sole is on its footstep (stance).
         base_xy: (N, 2) the base reference, world, m.
+        fade: (N, 2) the share of the latest footstep in the sole's placement (1 in stance, from 1
+            to 0 over a swing): a footstep shifted at touch-down carries its shift that much.
         adjusted: footsteps moved by the limits (reach, separation, overlap, turn).
     """
 
@@ -77,6 +79,7 @@ class FootstepPlan:
     yaws: np.ndarray
     contacts: np.ndarray
     base_xy: np.ndarray
+    fade: np.ndarray
     adjusted: int = 0
 
 
@@ -167,7 +170,7 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
     width_p = _lateral(person0[0], person0[1])            # the left foot's distance left of the right
     width_r = _lateral(robot_prints[0], robot_prints[1])
     align = _alignment(person0, robot_prints, scale)
-    rows, adjusted, started = [], 0, set()
+    rows, local, adjusted, started = [], [], 0, set()
     settle = int(round(0.15 * phases.fps))
     for side, first, last, xy, yaw in prints:
         other = 1 - side
@@ -193,11 +196,13 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
         person_prints[side] = (xy, yaw)
         hx, hy, hyaw = align(xy, yaw)
         rows.append([side, xy_r[0], xy_r[1], yaw_r, first, last, hx, hy, hyaw])
+        local.append([xy[0], xy[1], yaw])
     footsteps = np.array(rows, dtype=float).reshape(-1, len(FOOTSTEP_COLUMNS))
-    positions, yaws, contacts = sole_paths(footsteps, n, standing_soles, standing_yaws, phases, heel, toe,
-                                           scale, limits.clearance)
+    start = np.array([[*person0[side][0], person0[side][1]] for side in (0, 1)])
+    positions, yaws, contacts, fade = sole_paths(footsteps, n, standing_soles, standing_yaws, phases, heel, toe,
+                                           scale, limits.clearance, np.array(local).reshape(-1, 3), start)
     base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base)
-    return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, adjusted)
+    return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, fade, adjusted)
 
 
 def _person_start(prints, heel, toe, valid) -> dict[int, tuple[np.ndarray, float]]:
@@ -279,40 +284,72 @@ def swing_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s**3 * (10 - 15 * s + 6 * s**2), 64.0 * tau**3 * (1 - tau) ** 3
 
 
+#: Share of a swing at each end over which the person's own swing shape fades in and out.
+SHAPE_RAMP = 0.3
+
+
+def shape_window(tau: np.ndarray) -> np.ndarray:
+    """The weight (0 at the ends, 1 in the middle) of the person's swing shape at tau in [0, 1]: the
+    quintic ramp over :data:`SHAPE_RAMP` of the swing at each end (zero velocity and acceleration
+    where it starts)."""
+    r = np.clip(np.minimum(tau, 1.0 - tau) / SHAPE_RAMP, 0.0, 1.0)
+    return r**3 * (10 - 15 * r + 6 * r**2)
+
+
 def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standing_yaws: np.ndarray,
-               phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, scale: float,
-               clearance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per frame the sole origins (N, 2, 3), yaws (N, 2) and stance flags (N, 2) of a footstep list.
+               phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, scale: float, clearance: float,
+               person_prints: np.ndarray, person_start: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per frame the sole origins (N, 2, 3), yaws (N, 2), stance flags (N, 2) and the share (N, 2)
+    of the latest footstep in the sole's placement (1 in stance, falling to 0 over a swing: how much
+    of a shift of that footstep the path carries) of a footstep list.
 
     A foot rests on its latest footstep (the standing sole before its first) and swings towards its
-    next one from the previous stance's last frame to the next one's first; its swing height is the
-    larger of ``clearance`` and ``scale`` times the person's foot rise in that swing (the foot's lower
-    point, heel or toes, above its median height in stance). A foot whose
-    last stance ends before the clip does stays down (the robot ends standing)."""
+    next one from the previous stance's last frame to the next one's first: the straight swing of
+    :func:`swing_profile` (clearance ``clearance`` at mid-swing) plus the person's own swing shape,
+    scaled, weighted by :func:`shape_window`: horizontally their foot's departure from their own
+    straight line between the two footprints, turned into the robot's footprints' frame; vertically
+    their foot's rise (its lower point, heel or toes, above its median height in stance). A foot whose
+    last stance ends before the clip does stays down (the robot ends standing).
+
+    Args:
+        person_prints: (K, 3) per footstep row the person's footprint it comes from (x, y, yaw in
+            the person's world, headings relative to each foot's turn-out). person_start: (2, 3)
+            each foot's first footprint, the same way.
+    """
     positions = np.zeros((n, 2, 3))
     yaws = np.zeros((n, 2))
     contacts = np.ones((n, 2), dtype=bool)
+    fade = np.ones((n, 2))
     low = np.minimum(heel[..., 2], toe[..., 2])           # (N, 2) the foot's lower point, m
     rest = [float(np.median(low[phases.stance[:, s], s])) if phases.stance[:, s].any() else phases.ground
             for s in (0, 1)]
+    foot = 0.5 * (heel[..., :2] + toe[..., :2])           # (N, 2, 2) the person's foot point
     for side in (0, 1):
         xy, yaw, lift = standing_soles[side, :2], float(standing_yaws[side]), 0
+        p_xy, p_yaw = person_start[side, :2], float(person_start[side, 2])
         positions[:, side, :2], yaws[:, side] = xy, yaw
-        for row in footsteps[footsteps[:, 0] == side]:
-            first, last = int(row[4]), int(row[5])
-            new_xy, new_yaw = row[1:3], float(row[3])
+        rows = np.flatnonzero(footsteps[:, 0] == side)
+        for i in rows:
+            first, last = int(footsteps[i, 4]), int(footsteps[i, 5])
+            new_xy, new_yaw = footsteps[i, 1:3], float(footsteps[i, 3])
+            q_xy, q_yaw = person_prints[i, :2], float(person_prints[i, 2])
             if first > lift:
                 k = np.arange(lift, first + 1)
-                blend, bump = swing_profile((k - lift) / (first - lift))
-                rise = max(float(np.max(low[k, side])) - rest[side], 0.0)
-                positions[k, side, :2] = xy + blend[:, None] * (new_xy - xy)
-                positions[k, side, 2] = max(clearance, scale * rise) * bump
+                tau = (k - lift) / (first - lift)
+                blend, bump = swing_profile(tau)
+                w = shape_window(tau)
+                departure = foot[k, side] - (p_xy + blend[:, None] * (q_xy - p_xy))
+                turn = (1 - blend) * float(_wrap(yaw - p_yaw)) + blend * float(_wrap(new_yaw - q_yaw))
+                departure = scale * np.einsum("nij,nj->ni", _rots(turn), departure)
+                positions[k, side, :2] = xy + blend[:, None] * (new_xy - xy) + w[:, None] * departure
+                positions[k, side, 2] = clearance * bump + w * scale * np.maximum(low[k, side] - rest[side], 0.0)
                 yaws[k, side] = yaw + blend * float(_wrap(new_yaw - yaw))
                 contacts[lift + 1:first, side] = False
+                fade[k, side] = 1.0 - blend
             positions[first:, side, :2], positions[first:, side, 2] = new_xy, 0.0
             yaws[first:, side] = new_yaw
-            xy, yaw, lift = new_xy, new_yaw, last
-    return positions, yaws, contacts
+            xy, yaw, lift, p_xy, p_yaw = new_xy, new_yaw, last, q_xy, q_yaw
+    return positions, yaws, contacts, fade
 
 
 def _base_reference(positions: np.ndarray, yaws: np.ndarray, heel: np.ndarray, toe: np.ndarray,

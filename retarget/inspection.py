@@ -1,4 +1,4 @@
-"""What ``retarget inspect`` reports about a capture: format, timing, skeleton, units, feet, gaps."""
+"""What ``retarget inspect`` reports about a capture: format, timing, skeleton, units, feet, gait, gaps."""
 
 from __future__ import annotations
 
@@ -7,8 +7,21 @@ from typing import Any
 import numpy as np
 
 from retarget.calibration import find_tpose_frame
+from retarget.contacts import SIDES, detect_contacts, foot_points, gait_summary
 from retarget.motion import HumanMotion
 from retarget.stepping import foot_motion
+
+
+def describe_gait(motion: HumanMotion) -> dict[str, Any]:
+    """The clip's gait (:func:`retarget.contacts.gait_summary`) plus ``stance_intervals_s``: per foot,
+    [time of the first, time of the last frame] of each stance phase, s from the clip's start."""
+    heel, toe, valid = foot_points(motion)
+    phases = detect_contacts(heel, toe, valid, motion.fps)
+    gait = gait_summary(phases, heel, toe)
+    gait["stance_intervals_s"] = {
+        name: [[round(a / motion.fps, 4), round(b / motion.fps, 4)] for a, b in phases.intervals(side)]
+        for side, name in enumerate(SIDES)}
+    return gait
 
 
 def describe(motion: HumanMotion) -> dict[str, Any]:
@@ -39,6 +52,7 @@ def describe(motion: HumanMotion) -> dict[str, Any]:
             "planted": not feet.stepping,
         },
         "stepping": feet.stepping,
+        "gait": describe_gait(motion),
         "tpose_frame": tpose,
         "frames_with_missing_data": int(len(frames_missing)),
         "missing_frames_per_segment": per_segment,
@@ -66,6 +80,27 @@ def format_description(d: dict[str, Any]) -> str:
         f"missing     {d['frames_with_missing_data']} frames with missing data"
         + (f" (first: {d['first_missing_frames']})" if d["frames_with_missing_data"] else ""),
     ]
+    if d.get("gait"):
+        lines.extend(format_gait(d["gait"]))
     if d.get("mapping"):
         lines.append("mapping     " + ", ".join(f"{k} <- {v}" for k, v in d["mapping"].items()))
     return "\n".join(lines)
+
+
+def format_gait(g: dict[str, Any]) -> list[str]:
+    """Two lines of text for the ``gait`` section of :func:`describe`."""
+    steps = f"gait        steps left {g['steps']['left']}, right {g['steps']['right']}"
+    if g["step_length_m"]["mean"] is not None:
+        steps += f"; length {g['step_length_m']['mean']:.2f} m (max {g['step_length_m']['max']:.2f})"
+    if g["step_duration_s"] is not None:
+        steps += f", {g['step_duration_s']:.2f} s each ({g['cadence_steps_per_min']:.0f} steps/min)"
+    if g["step_width_m"] is not None:
+        steps += f"; width {g['step_width_m']:.2f} m"
+    flight = g["flight_phases"]
+    double, single = g["double_support_fraction"], g["single_support_fraction"]
+    support = (f"support     double {double:.0%}, single {single:.0%}, "
+               f"flight {flight['count']} phases ({flight['total_s']:.2f} s)")
+    unmeasured = [k for k, v in g["feet_measured_fraction"].items() if v == 0]
+    if unmeasured:
+        support += f"; feet not measured ({', '.join(unmeasured)}): taken as standing"
+    return [steps, support]

@@ -97,13 +97,13 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     lead_pos = np.tile(robot.q_standing[:3], (n_lead, 1))
     errors = SpooledFidelityErrors() if spool else FidelityErrors()
     sink = make_sink(n_total)
-    ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks),
-                              errors, contacts=None if plan is None else plan.contacts,
-                              human_contacts=None if plan is None else plan.human_contacts,
-                              track_soles=plan is not None)
     balancer = ChunkedBalance(robot, fps, opts, progress, n_total)
     stepper = ChunkedStepping(robot, fps, plan) if plan is not None else None
     stage = "balance" if opts.stabilise else "kinematic"
+    ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks),
+                              errors, contacts=None if stepper is None else stepper.contacts,
+                              human_contacts=None if plan is None else plan.human_contacts,
+                              track_soles=plan is not None)
 
     def piece(lead, key, a, b):
         return timeline_piece(lead, lambda idx: buffer.at(key, idx), a, b, n_lead, n_clip)
@@ -136,12 +136,12 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     clock["evaluate"] += time.perf_counter() - mark
     summary = _summary(ev, balancer, limiter, mapper, opts, clock, started, n_lead, drop)
     if plan is not None:
-        summary["stepping_figures"] = plan_figures(plan, ev, stats, fps, n_lead, n_clip)
+        summary["stepping_figures"] = plan_figures(plan, ev, stats, fps, n_lead, n_clip, stepper)
     metadata = {"source": source.source, "tool": "humanoid-retarget", "tool_version": __version__,
                 "options": asdict(opts), "lead_in_frames": n_lead, "lead_out_frames": n_out,
                 "calibration_frame": ref, "summary": summary}
     mark = time.perf_counter()
-    result = sink.finish(ev.polygon, metadata, None if plan is None else plan.footsteps)
+    result = sink.finish(ev.polygon, metadata, None if plan is None else stepper.footsteps)
     clock["write"] = time.perf_counter() - mark
     return result, summary
 

@@ -32,6 +32,12 @@ NO_CONTACT_MESSAGE = ("stepping: the person's feet never rest on the detected gr
 MIN_CLEARANCE = 0.04
 #: Share of the straight-leg reach a footstep may use.
 REACH_SHARE = 0.9
+#: A landing sole this close to its footstep (m, rad) lands on it; farther, the footstep moves.
+LANDING_TOLERANCE = 1e-4
+#: A sole still higher than 10 x LANDING_TOLERANCE (m) or tilted more than this (rad) when it should
+#: land keeps descending (flat, at LANDING_SPEED m/s) and lands when it reaches the floor.
+LANDING_TILT = 0.01
+LANDING_SPEED = 0.5
 #: The hip height (share of the standing one) the reach is measured at: a long step lowers the base.
 CROUCH = 0.92
 
@@ -45,6 +51,8 @@ class SteppingPlan:
         contacts: (N, 2) bool, the robot's soles in stance. human_contacts: (N, 2) bool, the person's
             feet (the lead-in and held end: as at the clip's first and last frame).
         base_xy: (N, 2) the base reference, world, m.
+        fade: (N, 2) the share of the latest footstep in each sole's placement
+            (:attr:`retarget.footsteps.FootstepPlan.fade`).
         footsteps: (K, 9) :data:`retarget.footsteps.FOOTSTEP_COLUMNS`, frames of the output timeline.
         phases: the person's contact phases (clip frames). plan: the clip's footstep plan.
         scale: the robot/person leg-length ratio.
@@ -55,6 +63,7 @@ class SteppingPlan:
     contacts: np.ndarray
     human_contacts: np.ndarray
     base_xy: np.ndarray
+    fade: np.ndarray
     footsteps: np.ndarray
     phases: ContactPhases
     plan: FootstepPlan
@@ -119,17 +128,29 @@ def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float,
         sole_positions=framed(np.column_stack([soles[:, :2], np.zeros(2)]), plan.positions),
         sole_yaws=framed(yaws, plan.yaws), contacts=framed(np.ones(2, dtype=bool), plan.contacts),
         human_contacts=framed(phases.stance[0], phases.stance),
-        base_xy=framed(robot.q_standing[:2], plan.base_xy), footsteps=footsteps, phases=phases, plan=plan,
+        base_xy=framed(robot.q_standing[:2], plan.base_xy), fade=framed(np.ones(2), plan.fade),
+        footsteps=footsteps, phases=phases, plan=plan,
         scale=scale)
 
 
 class ChunkedStepping:
     """:class:`ik.stepping.SteppingTracker` across chunks: output frame k from its limited posture,
-    base reference and the plan's sole placements; frame 0 is stepped from the standing base."""
+    base reference and the plan's sole placements; frame 0 is stepped from the standing base.
+
+    A swing sole that could not follow its path (a joint bound stopped it) lands where it is: at
+    touch-down the footstep moves to the sole's placement (flat, on z = 0), so the stance starts
+    without a jump and stays fixed; the shift fades out over the next swing. :attr:`footsteps` are
+    the plan's footsteps with those shifts (:attr:`shifted`: how many)."""
 
     def __init__(self, robot: Robot, fps: float, plan: SteppingPlan):
         self.robot, self.fps, self.plan = robot, fps, plan
         self.tracker: SteppingTracker | None = None
+        self.offsets = np.zeros((2, 3))                 # per sole: x, y (m), yaw (rad) shift
+        self.targets = np.zeros((2, 3))                 # per sole: the latest target x, y, yaw
+        self.footsteps = plan.footsteps.copy()
+        self.contacts = plan.contacts.copy()            # the stance the soles had (landings end late)
+        self.shifted = 0
+        self.late_frames = 0
 
     def run(self, a: int, positions: np.ndarray, base_positions: np.ndarray,
             rotations: np.ndarray) -> np.ndarray:
@@ -146,19 +167,61 @@ class ChunkedStepping:
         for i in range(len(positions)):
             k = a + i
             base = np.array([plan.base_xy[k, 0], plan.base_xy[k, 1], base_positions[i, 2]])
-            soles = [sole_placement(plan.sole_positions[k, s], plan.sole_yaws[k, s]) for s in (0, 1)]
-            out[i] = self.tracker.step(positions[i], base, rotations[i], soles, list(plan.contacts[k]))
+            soles = [self._sole_target(k, side) for side in (0, 1)]
+            out[i] = self.tracker.step(positions[i], base, rotations[i], soles, list(self.contacts[k]))
         return out
+
+    def _sole_target(self, k: int, side: int):
+        """The placement sole ``side`` is asked for at frame k (and its stance flag, set in
+        :attr:`contacts`): the plan's, shifted by the footstep's shift; a sole that should have
+        landed but is still above the floor (or tilted) descends at :data:`LANDING_SPEED` first."""
+        plan = self.plan
+        height = 0.0
+        if k > 0 and plan.contacts[k, side] and not self.contacts[k - 1, side]:
+            placement = self.tracker.config.frame_placement(self.tracker.frames[side])
+            tilt = float(np.arccos(np.clip(placement.rotation[2, 2], -1.0, 1.0)))
+            if placement.translation[2] > LANDING_TOLERANCE * 10 or tilt > LANDING_TILT:
+                self.contacts[k, side] = False
+                self.late_frames += 1
+                height = max(float(placement.translation[2]) - LANDING_SPEED / self.fps, 0.0)
+            else:
+                self._touch_down(k, side)
+        shift = self.offsets[side] * plan.fade[k, side]
+        position = plan.sole_positions[k, side] + np.array([shift[0], shift[1], height])
+        yaw = plan.sole_yaws[k, side] + shift[2]
+        self.targets[side] = (position[0], position[1], yaw)
+        return sole_placement(position, yaw)
+
+    def _touch_down(self, k: int, side: int) -> None:
+        """Sole ``side`` lands at frame k: its footstep moves to where the sole is (if it is off)."""
+        config = self.tracker.config
+        placement = config.frame_placement(self.tracker.frames[side])
+        yaw = float(np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]))
+        # the lag behind the previous frame's target becomes the footstep's shift
+        shift = np.array([*placement.translation[:2], yaw]) - self.targets[side]
+        shift[2] = (shift[2] + np.pi) % (2 * np.pi) - np.pi
+        if np.max(np.abs(shift)) < LANDING_TOLERANCE:
+            shift[:] = 0.0
+        else:
+            self.shifted += 1
+        self.offsets[side] = self.offsets[side] * self.plan.fade[k - 1, side] + shift
+        rows = np.flatnonzero((self.footsteps[:, 0] == side) & (self.footsteps[:, 4] <= k)
+                              & (self.footsteps[:, 5] >= k))
+        self.footsteps[rows, 1:4] = (*(self.plan.sole_positions[k, side, :2] + self.offsets[side, :2]),
+                                     self.plan.sole_yaws[k, side] + self.offsets[side, 2])
+        self.footsteps[rows, 4] = k
 
 
 def plan_figures(plan: SteppingPlan, evaluation, stats: ClipStatistics, fps: float, n_lead: int,
-                 n_clip: int) -> dict:
+                 n_clip: int, stepper: ChunkedStepping | None = None) -> dict:
     """The stepping figures (:func:`retarget.conversion.stepping_figures.stepping_figures`) of a
     conversion from its plan and the soles and base its evaluation tracked
     (:attr:`retarget.conversion.evaluation.TrajectoryEvaluation.sole_track`)."""
     positions, lowest, base = (np.concatenate([t[i] for t in evaluation.sole_track]) for i in range(3))
     person = plan.scale * path_length(stats.tracks.pelvis[:, :2], fps)
-    figures = stepping_figures(positions, lowest, plan.contacts, plan.human_contacts, base, person, fps,
+    figures = stepping_figures(positions, lowest, evaluation.contacts, plan.human_contacts, base, person, fps,
                                slice(n_lead, n_lead + n_clip))
     figures["footsteps_adjusted"] = plan.plan.adjusted
+    figures["footsteps_shifted_at_landing"] = 0 if stepper is None else stepper.shifted
+    figures["late_landing_frames"] = 0 if stepper is None else stepper.late_frames
     return figures
