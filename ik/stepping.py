@@ -13,8 +13,9 @@ Per frame k (dt = 1 / fps), from q_{k-1}:
 1. v = argmin sum_i w_i (v_i - v*_i)^2 subject to J_s v = -log6(T_s^-1 T_s(q))/dt for both soles s
    and the joint bounds, with v* the velocity that reaches every target in one frame (base linear
    velocity in the base frame, base angular velocity, joint rates);
-2. q_k = integrate(q_{k-1}, v dt), then Gauss-Newton corrections (the same weights, the same bounds
-   on the frame's total motion) until both soles are within ``tolerance`` of their placements.
+2. q_k = integrate(q_{k-1}, v dt), then Gauss-Newton corrections about q_k (the same weights, the
+   same bounds on the frame's total motion; the first solve leaves :data:`CORRECTION_SHARE` of every
+   bound to them) until the soles are within ``tolerance`` of their placements.
 
 Frames: world z up, ground z = 0; sole placements are the sole frames' (origin on the sole plane),
 positions (3,) m and yaw rad about z (the soles are flat: roll = pitch = 0). Shapes: joints (J,) in
@@ -38,6 +39,10 @@ __all__ = ["SteppingTracker", "SteppingWeights", "sole_placement"]
 
 #: Weight of a swinging sole's rows when they cannot all be met (per squared m/s or rad/s).
 SWING_WEIGHT = 10.0
+#: Share of every velocity bound the first solve of a frame leaves to the corrections.
+CORRECTION_SHARE = 0.1
+#: The speed (m/s, rad/s) at which a lagging swing sole is asked to catch up with its path.
+SWING_CATCH_UP = (3.0, 6.0)
 #: Bounds of the base velocity (3 linear m/s, 3 angular rad/s, base frame).
 BASE_SPEED = np.array([4.0, 4.0, 4.0, 8.0, 8.0, 8.0])
 
@@ -113,10 +118,13 @@ class SteppingTracker:
         soft = 6 * (len(order) - sum(stance))
         bounds = self.limit.compute_bounds(c.q, self.fps)
         bounds.lower[:6], bounds.upper[:6] = -BASE_SPEED, BASE_SPEED
+        # the first solve keeps a share of every bound for the corrections of its linearisation
+        first = Bounds(bounds.lower * (1.0 - CORRECTION_SHARE), bounds.upper * (1.0 - CORRECTION_SHARE))
         a, b = self._sole_rows(soles, order, soft // 6)
+        b[:soft] = _capped(b[:soft], self.swing_scale * dt)
         v_star = self._reaching_velocity(c.q, joint_target, base_position, base_rotation)
         floor = self._floor_rows(order[:soft // 6], 0.0)
-        result = self.solver.solve(a, b / dt, v_star, bounds, self.w, com_rows=soft, inequalities=floor)
+        result = self.solver.solve(a, b / dt, v_star, first, self.w, com_rows=soft, inequalities=floor)
         relaxed = result.relaxed
         start = c.q
         total = result.velocity * dt
@@ -132,8 +140,8 @@ class SteppingTracker:
             fix = self.corrector.solve(a, b, np.zeros_like(total), Bounds(lo, hi), self.w, com_rows=soft,
                                        inequalities=self._floor_rows(order[:soft // 6], 1.0))
             relaxed = relaxed or fix.relaxed
-            total = total + fix.velocity
-            q = pin.integrate(self.model, start, total)
+            q = pin.integrate(self.model, q, fix.velocity)      # the correction is about q
+            total = pin.difference(self.model, start, q)
         else:
             c.update(q)
         missed = np.abs(self._sole_rows(soles, order)[1][soft:])
@@ -181,6 +189,18 @@ class SteppingTracker:
         v[3:6] = pin.log3(rot.T @ np.asarray(base_rotation)) * fps
         v[robot.idx_v] = (np.asarray(joint_target) - q[robot.idx_q]) * fps
         return v
+
+
+def _capped(b: np.ndarray, scale: float) -> np.ndarray:
+    """Swing rows' errors (6k,) (scaled by ``scale / dt`` per m/s) with each sole's linear and angular
+    part capped at :data:`SWING_CATCH_UP` m/s and rad/s: a lagging sole catches up at that speed."""
+    out = b.copy()
+    for i in range(0, len(b), 6):
+        for part, cap in ((slice(i, i + 3), SWING_CATCH_UP[0]), (slice(i + 3, i + 6), SWING_CATCH_UP[1])):
+            norm = float(np.linalg.norm(out[part]))
+            if norm > cap * scale:
+                out[part] *= cap * scale / norm
+    return out
 
 
 def _leg_velocity_indices(model: pin.Model, sole_frames: list[int]) -> np.ndarray:
