@@ -39,6 +39,8 @@ __all__ = ["SteppingTracker", "SteppingWeights", "sole_placement"]
 
 #: Weight of a swinging sole's rows when they cannot all be met (per squared m/s or rad/s).
 SWING_WEIGHT = 10.0
+#: Largest number of corrections per frame.
+CORRECTIONS = 10
 #: Share of every velocity bound the first solve of a frame leaves to the corrections.
 CORRECTION_SHARE = 0.1
 #: The speed (m/s, rad/s) at which a lagging swing sole is asked to catch up with its path.
@@ -129,7 +131,7 @@ class SteppingTracker:
         start = c.q
         total = result.velocity * dt
         q = pin.integrate(self.model, start, total)
-        for _ in range(4):
+        for it in range(CORRECTIONS):
             c.update(q)
             a, b = self._sole_rows(soles, order, soft // 6)
             if np.max(np.abs(b[soft:]), initial=0.0) <= self.tolerance and (
@@ -137,7 +139,12 @@ class SteppingTracker:
                 break
             lo = np.maximum(bounds.lower * dt - total, -np.inf)
             hi = np.minimum(bounds.upper * dt - total, np.inf)
-            fix = self.corrector.solve(a, b, np.zeros_like(total), Bounds(lo, hi), self.w, com_rows=soft,
+            # the first corrections also move a lagging swing sole (no faster than the step did), the
+            # last ones only the standing soles
+            b[:soft] = _capped(b[:soft], self.swing_scale * dt * CORRECTION_SHARE)
+            rows = slice(0 if it < CORRECTIONS // 3 or not relaxed else soft, None)
+            fix = self.corrector.solve(a[rows], b[rows], np.zeros_like(total), Bounds(lo, hi), self.w,
+                                       com_rows=soft - rows.start,
                                        inequalities=self._floor_rows(order[:soft // 6], 1.0))
             relaxed = relaxed or fix.relaxed
             q = pin.integrate(self.model, q, fix.velocity)      # the correction is about q
