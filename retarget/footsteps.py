@@ -16,8 +16,8 @@ horizontally and turns by a quintic in time (:func:`swing_profile`); it is flat 
 lands flat, vertically and at rest.
 
 The base reference follows the feet as the person's pelvis follows theirs: the pelvis offset from
-the midpoint of the two feet, in the feet's mean heading frame, scaled by s and added to the robot's
-standing offset.
+the standing feet (their mean weighted by the smoothed stance, :func:`anchor_weights`), in their
+heading frame, scaled by s and added to the robot's standing offset.
 
 Frames: world z up; the person's points are the reader's world (normalised: z up, m), the robot's
 the conversion's world (the standing soles at frame 0). Frame indices are the clip's.
@@ -32,6 +32,9 @@ import numpy as np
 from retarget.contacts import ContactPhases
 
 __all__ = ["FOOTSTEP_COLUMNS", "FootstepPlan", "StepLimits", "plan_footsteps", "rectangles_overlap"]
+
+#: Time over which a foot's stance is averaged into its share of the pelvis anchor, s.
+ANCHOR_SMOOTHING_S = 0.3
 
 #: Columns of :attr:`FootstepPlan.footsteps` (and of the trajectory file's ``footsteps``).
 FOOTSTEP_COLUMNS = ("side", "x", "y", "yaw", "first_frame", "last_frame", "person_x", "person_y",
@@ -143,7 +146,8 @@ def footprints(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: 
 
 def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: np.ndarray,
                    pelvis: np.ndarray, scale: float, standing_soles: np.ndarray, standing_yaws: np.ndarray,
-                   standing_base: np.ndarray, limits: StepLimits) -> FootstepPlan:
+                   standing_base: np.ndarray, limits: StepLimits,
+                   captured: tuple[int, int] | None = None) -> FootstepPlan:
     """Plan the robot's footsteps and sole paths for a clip.
 
     Args:
@@ -152,17 +156,21 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
         scale: robot/person leg-length ratio. standing_soles: (2, 3) the robot's soles at frame 0,
             standing_yaws: (2,) rad; standing_base: (3,) its base, m (world).
         limits: the robot's :class:`StepLimits`.
+        captured: the frames [a, b) that hold the person's motion (default all; see :func:`sole_paths`).
     """
     n = len(phases.stance)
+    captured = (0, n) if captured is None else captured
     prints = footprints(phases, heel, toe, valid)
-    person0 = _person_start(prints, heel, toe, valid)
+    person0 = _person_start(prints, heel, toe, valid, captured[0])
     # each foot's turn-out at the start (its heading minus the feet's mean heading) is the person's,
     # not a step: headings are taken relative to it
     mean0 = float(np.arctan2(np.sin(person0[0][1]) + np.sin(person0[1][1]),
                              np.cos(person0[0][1]) + np.cos(person0[1][1])))
     turn_out = {side: float(_wrap(person0[side][1] - mean0)) for side in (0, 1)}
     person0 = {side: (person0[side][0], mean0) for side in (0, 1)}
-    prints = [(side, first, last, xy, float(_wrap(yaw - turn_out[side])))
+    # a stance wholly before the capture (a foot the person has in the air at the start stands in
+    # the lead-in) has no heading of its own: the foot's first captured one
+    prints = [(side, first, last, xy, float(_wrap(yaw - turn_out[side])) if last >= captured[0] else mean0)
               for side, first, last, xy, yaw in prints]
     robot_prints: dict[int, tuple[np.ndarray, float]] = {0: (standing_soles[0, :2], float(standing_yaws[0])),
                                                         1: (standing_soles[1, :2], float(standing_yaws[1]))}
@@ -200,16 +208,19 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
     footsteps = np.array(rows, dtype=float).reshape(-1, len(FOOTSTEP_COLUMNS))
     start = np.array([[*person0[side][0], person0[side][1]] for side in (0, 1)])
     positions, yaws, contacts, fade = sole_paths(footsteps, n, standing_soles, standing_yaws, phases, heel, toe,
-                                           scale, limits.clearance, np.array(local).reshape(-1, 3), start)
-    base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base)
+                                                 scale, limits.clearance, np.array(local).reshape(-1, 3), start,
+                                                 captured)
+    base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base,
+                              anchor_weights(phases.stance, phases.fps))
     return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, fade, adjusted)
 
 
-def _person_start(prints, heel, toe, valid) -> dict[int, tuple[np.ndarray, float]]:
-    """Each foot's first footprint (xy, yaw): its first stance's, else where it is at frame 0."""
+def _person_start(prints, heel, toe, valid, captured_from: int = 0) -> dict[int, tuple[np.ndarray, float]]:
+    """Each foot's first footprint (xy, yaw): its first stance's that reaches the captured frames
+    (from ``captured_from`` on), else where it is at frame 0."""
     start = {}
     for side in (0, 1):
-        first = next((p for p in prints if p[0] == side), None)
+        first = next((p for p in prints if p[0] == side and p[2] >= captured_from), None)
         if first is not None:
             start[side] = (first[3], first[4])
         else:
@@ -298,7 +309,8 @@ def shape_window(tau: np.ndarray) -> np.ndarray:
 
 def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standing_yaws: np.ndarray,
                phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, scale: float, clearance: float,
-               person_prints: np.ndarray, person_start: np.ndarray) -> tuple[np.ndarray, ...]:
+               person_prints: np.ndarray, person_start: np.ndarray,
+               captured: tuple[int, int] | None = None) -> tuple[np.ndarray, ...]:
     """Per frame the sole origins (N, 2, 3), yaws (N, 2), stance flags (N, 2) and the share (N, 2)
     of the latest footstep in the sole's placement (1 in stance, falling to 0 over a swing: how much
     of a shift of that footstep the path carries) of a footstep list.
@@ -315,7 +327,10 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
         person_prints: (K, 3) per footstep row the person's footprint it comes from (x, y, yaw in
             the person's world, headings relative to each foot's turn-out). person_start: (2, 3)
             each foot's first footprint, the same way.
+        captured: the frames [a, b) that hold the person's motion (default all); outside them (a
+            lead-in or held end) the person's swing shape is zero.
     """
+    captured = (0, n) if captured is None else captured
     positions = np.zeros((n, 2, 3))
     yaws = np.zeros((n, 2))
     contacts = np.ones((n, 2), dtype=bool)
@@ -338,11 +353,12 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
                 tau = (k - lift) / (first - lift)
                 blend, bump = swing_profile(tau)
                 w = shape_window(tau)
-                departure = foot[k, side] - (p_xy + blend[:, None] * (q_xy - p_xy))
+                departure, rise = _swing_shape(foot[k, side], low[k, side] - rest[side], blend,
+                                               (k >= captured[0]) & (k < captured[1]))
                 turn = (1 - blend) * float(_wrap(yaw - p_yaw)) + blend * float(_wrap(new_yaw - q_yaw))
                 departure = scale * np.einsum("nij,nj->ni", _rots(turn), departure)
                 positions[k, side, :2] = xy + blend[:, None] * (new_xy - xy) + w[:, None] * departure
-                positions[k, side, 2] = clearance * bump + w * scale * np.maximum(low[k, side] - rest[side], 0.0)
+                positions[k, side, 2] = clearance * bump + w * scale * np.maximum(rise, 0.0)
                 yaws[k, side] = yaw + blend * float(_wrap(new_yaw - yaw))
                 contacts[lift + 1:first, side] = False
                 fade[k, side] = 1.0 - blend
@@ -352,20 +368,51 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
     return positions, yaws, contacts, fade
 
 
+def anchor_weights(stance: np.ndarray, fps: float) -> np.ndarray:
+    """(N, 2) how much each foot anchors the pelvis: its stance smoothed over :data:`ANCHOR_SMOOTHING_S`
+    (a moving average), normalised to sum 1 (equal shares where neither foot stands)."""
+    width = max(1, int(round(ANCHOR_SMOOTHING_S * fps)))
+    kernel = np.ones(width) / width
+    w = np.stack([np.convolve(np.pad(stance[:, s].astype(float), (width // 2, width - 1 - width // 2), mode="edge"),
+                              kernel, mode="valid") for s in (0, 1)], axis=1)
+    total = w.sum(axis=1, keepdims=True)
+    return np.where(total > 1e-9, w / np.maximum(total, 1e-9), 0.5)
+
+
+def _swing_shape(foot: np.ndarray, rise: np.ndarray, blend: np.ndarray,
+                 captured: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The person's swing shape over one swing: their foot's departure (M, 2) from the straight
+    (blended) line between where it is at the first and last captured frames of the swing, and its
+    rise (M,) minus the line between those two rises; zero on frames not captured (so the shape is
+    continuous where a swing runs into a lead-in or held end)."""
+    departure, extra = np.zeros((len(blend), 2)), np.zeros(len(blend))
+    idx = np.flatnonzero(captured)
+    if len(idx) < 2:
+        return departure, extra
+    a, b = idx[0], idx[-1]
+    span = blend[b] - blend[a]
+    u = np.clip((blend - blend[a]) / span, 0.0, 1.0) if span > 1e-12 else np.linspace(0, 1, len(blend))
+    sl = slice(a, b + 1)
+    departure[sl] = foot[sl] - (foot[a] + u[sl, None] * (foot[b] - foot[a]))
+    extra[sl] = rise[sl] - (rise[a] + u[sl] * (rise[b] - rise[a]))
+    return departure, extra
+
+
 def _base_reference(positions: np.ndarray, yaws: np.ndarray, heel: np.ndarray, toe: np.ndarray,
-                    valid: np.ndarray, pelvis: np.ndarray, scale: float,
-                    standing_base: np.ndarray) -> np.ndarray:
-    """(N, 2) base xy: the robot's sole midpoint plus the person's pelvis-from-feet offset (in the
-    feet's mean heading frame, scaled), relative to the standing offsets of frame 0."""
+                    valid: np.ndarray, pelvis: np.ndarray, scale: float, standing_base: np.ndarray,
+                    weights: np.ndarray) -> np.ndarray:
+    """(N, 2) base xy: the robot's anchor plus the person's pelvis offset from their anchor (in the
+    anchor's heading frame, scaled), relative to the offsets of frame 0. The anchor of the feet is
+    their weighted mean (``weights`` (N, 2), :func:`anchor_weights`: the standing feet)."""
     n = len(positions)
     both = valid.all(axis=2)
     feet = np.where(both[..., None], 0.5 * (heel[..., :2] + toe[..., :2]), heel[..., :2])
     d = toe[..., :2] - heel[..., :2]
     p_yaw = np.where(both, np.arctan2(d[..., 1], d[..., 0]), 0.0)
-    p_head = np.arctan2(np.sin(p_yaw).sum(axis=1), np.cos(p_yaw).sum(axis=1))
-    p_mid = feet.mean(axis=1)
-    r_mid = positions[:, :, :2].mean(axis=1)
-    r_head = np.arctan2(np.sin(yaws).sum(axis=1), np.cos(yaws).sum(axis=1))
+    p_head = np.arctan2((weights * np.sin(p_yaw)).sum(axis=1), (weights * np.cos(p_yaw)).sum(axis=1))
+    p_mid = np.einsum("ns,nsi->ni", weights, feet)
+    r_mid = np.einsum("ns,nsi->ni", weights, positions[:, :, :2])
+    r_head = np.arctan2((weights * np.sin(yaws)).sum(axis=1), (weights * np.cos(yaws)).sum(axis=1))
     offset_p = np.einsum("nji,nj->ni", _rots(p_head), pelvis[:, :2] - p_mid)      # R^T (pelvis - mid)
     offset_r0 = _rot(-r_head[0]) @ (standing_base[:2] - r_mid[0])
     local = offset_r0 + scale * (offset_p - offset_p[0])

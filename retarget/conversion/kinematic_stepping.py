@@ -103,34 +103,49 @@ def step_limits(robot: Robot) -> StepLimits:
 def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float, n_lead: int, n_clip: int,
                   n_out: int) -> SteppingPlan | None:
     """The clip's stepping plan on the output timeline, or None when the person's feet are never
-    both found on the ground (:data:`NO_CONTACT_MESSAGE`: the conversion holds the feet instead)."""
+    both found on the ground (:data:`NO_CONTACT_MESSAGE`: the conversion holds the feet instead).
+
+    The plan covers the lead-in and the held end too: a foot the person has in the air at the first
+    captured frame lifts during the lead-in (so its first swing lasts as long as the person's
+    typical swing), and one still in the air at the last lands during the held end, below where the
+    person's foot is at the end (when the held end is long enough)."""
     tracks = stats.tracks
     if tracks is None or not tracks.valid[:, :, 0].any(axis=0).all():
         return None
     phases = detect_contacts(tracks.heel, tracks.toe, tracks.valid, fps)
     if not phases.stance.any(axis=0).all():
         return None
+
+    def framed(clip):
+        return np.concatenate([np.repeat(clip[:1], n_lead, axis=0), clip, np.repeat(clip[-1:], n_out, axis=0)])
+
+    stance = framed(phases.stance)
+    swing = _typical_swing(phases)
+    for side in (0, 1):
+        if not phases.stance[0, side]:
+            first = phases.intervals(side)[0][0]
+            early = min(n_lead, max(swing - first, 0))
+            stance[:n_lead - early, side], stance[n_lead - early:n_lead, side] = True, False
+        if not phases.stance[-1, side] and n_out:
+            last = phases.intervals(side)[-1][1]
+            late = min(n_out - 1, max(swing - (n_clip - 1 - last), 0))
+            end = n_lead + n_clip
+            stance[end:end + late, side], stance[end + late:, side] = False, True
+    timeline = ContactPhases(phases.fps, stance, phases.ground)
     soles, yaws = standing_soles(robot)
-    plan = plan_footsteps(phases, tracks.heel, tracks.toe, tracks.valid, tracks.pelvis, scale, soles, yaws,
-                          robot.q_standing[:3], step_limits(robot))
+    plan = plan_footsteps(timeline, framed(tracks.heel), framed(tracks.toe), framed(tracks.valid),
+                          framed(tracks.pelvis), scale, soles, yaws, robot.q_standing[:3], step_limits(robot),
+                          captured=(n_lead, n_lead + n_clip))
+    return SteppingPlan(sole_positions=plan.positions, sole_yaws=plan.yaws, contacts=plan.contacts,
+                        human_contacts=framed(phases.stance), base_xy=plan.base_xy, fade=plan.fade,
+                        footsteps=plan.footsteps, phases=phases, plan=plan, scale=scale)
 
-    def framed(lead, clip):
-        return np.concatenate([np.repeat(lead[None], n_lead, axis=0), clip,
-                               np.repeat(clip[-1:], n_out, axis=0)])
 
-    footsteps = plan.footsteps.copy()
-    footsteps[:, 4:6] += n_lead
-    footsteps[footsteps[:, 4] == n_lead, 4] = 0                 # standing from the lead-in on
-    last = {int(s): i for i, s in enumerate(footsteps[:, 0])}
-    for i in last.values():
-        footsteps[i, 5] = n_lead + n_clip + n_out - 1           # the held end stands on the last ones
-    return SteppingPlan(
-        sole_positions=framed(np.column_stack([soles[:, :2], np.zeros(2)]), plan.positions),
-        sole_yaws=framed(yaws, plan.yaws), contacts=framed(np.ones(2, dtype=bool), plan.contacts),
-        human_contacts=framed(phases.stance[0], phases.stance),
-        base_xy=framed(robot.q_standing[:2], plan.base_xy), fade=framed(np.ones(2), plan.fade),
-        footsteps=footsteps, phases=phases, plan=plan,
-        scale=scale)
+def _typical_swing(phases: ContactPhases) -> int:
+    """The median swing of the clip (frames between a foot's stances), or 0.4 s without one."""
+    gaps = [b2 - a1 - 1 for side in (0, 1)
+            for (_, a1), (b2, _) in zip(phases.intervals(side)[:-1], phases.intervals(side)[1:], strict=True)]
+    return int(np.median(gaps)) if gaps else int(round(0.4 * phases.fps))
 
 
 class ChunkedStepping:

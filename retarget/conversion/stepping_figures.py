@@ -7,8 +7,9 @@ differences are forward differences between consecutive frames):
 - a robot sole is *on the ground* at a frame when its lowest corner is within
   :data:`GROUND_TOLERANCE` of z = 0 and it moved less than :data:`SKATE_SPEED` horizontally since
   the previous frame;
-- *steps per foot*: the runs of stance that begin after a swing (the person's from their contact
-  phases; the robot's from its soles on the ground);
+- *steps per foot*: the runs of stance that begin after a swing, on the captured frames (the
+  person's from their contact phases; the robot's from its soles on the ground: a landing in the
+  held end, below a foot the person still had in the air, is not counted);
 - *stance slip*: per planned stance, the largest distance (3-D) of the sole origin from where it was
   at the stance's first frame; the figure is the largest over the stances;
 - *penetration*: the lowest sole corner over the trajectory (negative: below the floor);
@@ -87,10 +88,11 @@ def stepping_figures(sole_positions: np.ndarray, lowest_corner: np.ndarray, plan
                 away = sole_positions[k, side] - sole_positions[run_start, side]
                 slip = max(slip, float(np.linalg.norm(away)))
     robot_travel = path_length(base_xy, fps)
+    within = slice(max(clip.start - 1, 0), clip.stop)    # landings on the captured frames
     return {
         "steps_person": {"left": steps(human[clip, 0]), "right": steps(human[clip, 1])},
-        "steps_robot": {"left": steps(on_ground[:, 0]), "right": steps(on_ground[:, 1])},
-        "footsteps_planned": {"left": steps(planned[:, 0]), "right": steps(planned[:, 1])},
+        "steps_robot": {"left": steps(on_ground[within, 0]), "right": steps(on_ground[within, 1])},
+        "footsteps_planned": {"left": steps(planned[within, 0]), "right": steps(planned[within, 1])},
         "base_travel_m": robot_travel, "person_travel_scaled_m": person_travel,
         "base_travel_ratio": robot_travel / person_travel if person_travel > 1e-6 else None,
         "stance_slip_mm": 1e3 * slip,
