@@ -34,11 +34,13 @@ from ik.robot import Robot
 from ik.solvers import QPSolver
 from ik.tasks import Configuration
 
-__all__ = ["SteppingTracker", "SteppingWeights", "sole_placement"]
+__all__ = ["SteppingTracker", "SteppingWeights", "bent_knee_limits", "sole_placement"]
 
 
 #: Weight of a swinging sole's rows when they cannot all be met (per squared m/s or rad/s).
 SWING_WEIGHT = 10.0
+#: How far (rad) the knees stay from straight.
+KNEE_BEND = 0.1
 #: Largest number of corrections per frame.
 CORRECTIONS = 10
 #: Share of every velocity bound the first solve of a frame leaves to the corrections.
@@ -88,8 +90,8 @@ class SteppingTracker:
         self.tolerance = tolerance
         self.config = Configuration(self.model, q_start)
         self.q = self.config.q.copy()
-        self.limit = JointVelocityLimit(robot.idx_q, robot.idx_v, robot.lower, robot.upper,
-                                        robot.velocity_limit,
+        lower, upper = bent_knee_limits(robot)
+        self.limit = JointVelocityLimit(robot.idx_q, robot.idx_v, lower, upper, robot.velocity_limit,
                                         self.model.nv)
         self.frames = list(robot.sole_frame_ids.values())
         self.corners = [robot.profile.soles[side].corners() for side in robot.sole_frame_ids]
@@ -196,6 +198,23 @@ class SteppingTracker:
         v[3:6] = pin.log3(rot.T @ np.asarray(base_rotation)) * fps
         v[robot.idx_v] = (np.asarray(joint_target) - q[robot.idx_q]) * fps
         return v
+
+
+def bent_knee_limits(robot: Robot, bend: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The joint position limits (J,) rad with every knee (the one joint of a profile chain from a
+    thigh to a shank) kept ``bend`` rad (default :data:`KNEE_BEND`) from straight (0) on its bending
+    side: a straight knee is a singularity of the leg, where the IK's steps stop converging."""
+    bend = KNEE_BEND if bend is None else bend
+    lower, upper = robot.lower.copy(), robot.upper.copy()
+    for spec in robot.profile.chains:
+        if spec.child_segment.endswith("_shank") and len(spec.joints) == 1:
+            j = robot.joint_index(spec.joints[0])
+            if lower[j] < 0.0 < upper[j] or lower[j] == 0.0 or upper[j] == 0.0:
+                if upper[j] >= -lower[j]:
+                    lower[j] = max(lower[j], min(bend, upper[j]))
+                else:
+                    upper[j] = min(upper[j], max(-bend, lower[j]))
+    return lower, upper
 
 
 def _capped(b: np.ndarray, scale: float) -> np.ndarray:
