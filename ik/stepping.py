@@ -128,6 +128,7 @@ class SteppingTracker:
         b[:soft] = _capped(b[:soft], self.swing_scale * dt)
         v_star = self._reaching_velocity(c.q, joint_target, base_position, base_rotation)
         floor = self._floor_rows(order[:soft // 6], 0.0)
+        self.solver.accept(None)          # no warm start: proxsuite's warm-started answers missed the rows
         result = self.solver.solve(a, b / dt, v_star, first, self.w, com_rows=soft, inequalities=floor)
         relaxed = result.relaxed
         start = c.q
@@ -145,6 +146,7 @@ class SteppingTracker:
             # last ones only the standing soles
             b[:soft] = _capped(b[:soft], self.swing_scale * dt * CORRECTION_SHARE)
             rows = slice(0 if it < CORRECTIONS // 3 or not relaxed else soft, None)
+            self.corrector.accept(None)
             fix = self.corrector.solve(a[rows], b[rows], np.zeros_like(total), Bounds(lo, hi), self.w,
                                        com_rows=soft - rows.start,
                                        inequalities=self._floor_rows(order[:soft // 6], 1.0))

@@ -169,9 +169,14 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
     turn_out = {side: float(_wrap(person0[side][1] - mean0)) for side in (0, 1)}
     person0 = {side: (person0[side][0], mean0) for side in (0, 1)}
     # a stance wholly before the capture (a foot the person has in the air at the start stands in
-    # the lead-in) has no heading of its own: the foot's first captured one
-    prints = [(side, first, last, xy, float(_wrap(yaw - turn_out[side])) if last >= captured[0] else mean0)
-              for side, first, last, xy, yaw in prints]
+    # the lead-in) or after it (one still in the air at the end lands in the held end) has no heading
+    # of its own: the feet's first one, the foot's previous one
+    headed, previous = [], {0: mean0, 1: mean0}
+    for side, first, last, xy, yaw in prints:
+        if captured[0] <= last and first < captured[1]:
+            previous[side] = float(_wrap(yaw - turn_out[side]))
+        headed.append((side, first, last, xy, previous[side]))
+    prints = headed
     robot_prints: dict[int, tuple[np.ndarray, float]] = {0: (standing_soles[0, :2], float(standing_yaws[0])),
                                                         1: (standing_soles[1, :2], float(standing_yaws[1]))}
     person_prints = dict(person0)
@@ -207,9 +212,9 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
         local.append([xy[0], xy[1], yaw])
     footsteps = np.array(rows, dtype=float).reshape(-1, len(FOOTSTEP_COLUMNS))
     start = np.array([[*person0[side][0], person0[side][1]] for side in (0, 1)])
-    positions, yaws, contacts, fade = sole_paths(footsteps, n, standing_soles, standing_yaws, phases, heel, toe,
-                                                 scale, limits.clearance, np.array(local).reshape(-1, 3), start,
-                                                 captured)
+    positions, yaws, contacts, fade = sole_paths(
+        footsteps, n, standing_soles, standing_yaws, phases, heel, toe, scale, limits.clearance,
+        np.array(local).reshape(-1, 3), start, captured)
     base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base,
                               anchor_weights(phases.stance, phases.fps))
     return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, fade, adjusted)
@@ -341,13 +346,13 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
     foot = 0.5 * (heel[..., :2] + toe[..., :2])           # (N, 2, 2) the person's foot point
     for side in (0, 1):
         xy, yaw, lift = standing_soles[side, :2], float(standing_yaws[side]), 0
-        p_xy, p_yaw = person_start[side, :2], float(person_start[side, 2])
+        p_yaw = float(person_start[side, 2])
         positions[:, side, :2], yaws[:, side] = xy, yaw
         rows = np.flatnonzero(footsteps[:, 0] == side)
         for i in rows:
             first, last = int(footsteps[i, 4]), int(footsteps[i, 5])
             new_xy, new_yaw = footsteps[i, 1:3], float(footsteps[i, 3])
-            q_xy, q_yaw = person_prints[i, :2], float(person_prints[i, 2])
+            q_yaw = float(person_prints[i, 2])
             if first > lift:
                 k = np.arange(lift, first + 1)
                 tau = (k - lift) / (first - lift)
@@ -364,7 +369,7 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
                 fade[k, side] = 1.0 - blend
             positions[first:, side, :2], positions[first:, side, 2] = new_xy, 0.0
             yaws[first:, side] = new_yaw
-            xy, yaw, lift, p_xy, p_yaw = new_xy, new_yaw, last, q_xy, q_yaw
+            xy, yaw, lift, p_yaw = new_xy, new_yaw, last, q_yaw
     return positions, yaws, contacts, fade
 
 
@@ -373,8 +378,9 @@ def anchor_weights(stance: np.ndarray, fps: float) -> np.ndarray:
     (a moving average), normalised to sum 1 (equal shares where neither foot stands)."""
     width = max(1, int(round(ANCHOR_SMOOTHING_S * fps)))
     kernel = np.ones(width) / width
-    w = np.stack([np.convolve(np.pad(stance[:, s].astype(float), (width // 2, width - 1 - width // 2), mode="edge"),
-                              kernel, mode="valid") for s in (0, 1)], axis=1)
+    pad = (width // 2, width - 1 - width // 2)
+    w = np.stack([np.convolve(np.pad(stance[:, s].astype(float), pad, mode="edge"), kernel, mode="valid")
+                  for s in (0, 1)], axis=1)
     total = w.sum(axis=1, keepdims=True)
     return np.where(total > 1e-9, w / np.maximum(total, 1e-9), 0.5)
 

@@ -28,7 +28,8 @@ def read_back(path, fmt):
     reads it."""
     if fmt == "csv":
         lines = list(csv.reader(io.StringIO(path.read_text())))
-        joints = [i for i, name in enumerate(lines[0]) if i >= 8 and not name.endswith("_torque")]
+        joints = [i for i, name in enumerate(lines[0])
+                  if i >= 8 and not name.endswith(("_torque", "_contact"))]
         rows = np.array(lines[1:], dtype=float)
         return rows[:, 1:4], rows[:, 4:8], rows[:, joints]
     if fmt == "beyondmimic":
@@ -146,3 +147,25 @@ def test_run_takes_the_parsed_namespace(talos_npz, tmp_path, capsys):
     args = parser.parse_args(["export", str(talos_npz), "-f", "nope"])
     assert cli.run(args) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize("fmt", ["isaaclab-amp", "beyondmimic", "gmr"])
+def test_formats_without_a_contact_field_ignore_the_contacts(tmp_path, fmt):
+    """BeyondMimic, GMR and Isaac Lab AMP have no place for foot contacts: the file is the same with and
+    without them (the CSV, which carries them, is tested in test_exporters_plain_csv)."""
+    import dataclasses
+
+    from retarget.exporters import export
+
+    traj = converted(SAMPLE, "g1", stabilise=False)[1]
+    assert traj.contacts is not None
+    bare = dataclasses.replace(traj, contacts=None, human_contacts=None, footsteps=None)
+    a = export(traj, tmp_path / f"a.{fmt}", fmt).path
+    b = export(bare, tmp_path / f"b.{fmt}", fmt).path
+    if fmt == "isaaclab-amp":  # zip entries carry a time stamp: compare the arrays
+        with np.load(a) as za, np.load(b) as zb:
+            assert za.files == zb.files
+            for k in za.files:
+                np.testing.assert_array_equal(za[k], zb[k])
+    else:
+        assert a.read_bytes() == b.read_bytes()

@@ -1,4 +1,5 @@
-"""retarget.exporters.plain_csv: header, round trip of time, base pose (quaternion x,y,z,w) and joints."""
+"""retarget.exporters.plain_csv: header, round trip of time, base pose (quaternion x,y,z,w), joints, torques
+and sole contacts."""
 
 import csv
 import dataclasses
@@ -8,10 +9,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from retarget.exporters import export
-from tests.conftest import REPO, converted
+from tests.conftest import DATA, REPO, converted, require
 from tests.test_exporters_bodies import smooth_trajectory
 
 SAMPLE = REPO / "data" / "samples" / "reach.bvh"
+WALK = DATA / "mocap" / "bandai" / "dataset-1_walk_normal_001.bvh"
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +32,11 @@ def test_round_trip(sample, tmp_path):
     header, values = read(result.path)
     j = len(sample.joint_names)
     assert header == ["time", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
-                      *sample.joint_names, *[f"{n}_torque" for n in sample.joint_names]]
-    assert values.shape == (sample.n_frames, 8 + 2 * j)
-    assert np.allclose(values[:, 8 + j:], sample.joint_torques, rtol=1e-11, atol=1e-9)
+                      *sample.joint_names, *[f"{n}_torque" for n in sample.joint_names],
+                      "left_contact", "right_contact"]
+    assert values.shape == (sample.n_frames, 8 + 2 * j + 2)
+    assert np.allclose(values[:, 8 + j:8 + 2 * j], sample.joint_torques, rtol=1e-11, atol=1e-9)
+    assert np.all(values[:, -2:] == 1.0) and sample.contacts.all()  # fixed feet: both soles down throughout
     assert np.allclose(values[:, 0], np.arange(sample.n_frames) / sample.fps, rtol=1e-11, atol=1e-12)
     assert np.allclose(1.0 / np.diff(values[:, 0]), sample.fps, rtol=1e-9)
     assert np.allclose(values[:, 1:4], sample.base_position, rtol=1e-11, atol=1e-12)
@@ -52,3 +56,27 @@ def test_needs_no_robot_model(tmp_path):
     assert result.robot == "unknown_robot" and result.notes == []
     header, values = read(result.path)
     assert header[8:] == traj.joint_names and values.shape == (4, 8 + len(traj.joint_names))
+
+
+def test_contact_flags_of_a_stepping_trajectory(tmp_path):
+    _, walk = converted(require(WALK), "talos", stabilise=False)
+    assert walk.contacts is not None and not walk.contacts.all()  # the soles lift
+    header, values = read(export(walk, tmp_path / "walk.csv", "csv").path)
+    assert header[-2:] == ["left_contact", "right_contact"]
+    contacts = values[:, -2:]
+    assert set(np.unique(contacts)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(contacts.astype(bool), walk.contacts)
+    named = np.genfromtxt(tmp_path / "walk.csv", delimiter=",", names=True)
+    np.testing.assert_array_equal(named["right_contact"].astype(bool), walk.contacts[:, 1])
+
+
+def test_without_contacts_the_file_is_as_before(sample, tmp_path):
+    old = dataclasses.replace(sample, contacts=None, human_contacts=None, footsteps=None)
+    header, values = read(export(old, tmp_path / "old.csv", "csv").path)
+    j = len(sample.joint_names)
+    assert header[-1] == f"{sample.joint_names[-1]}_torque" and "left_contact" not in header
+    assert values.shape == (sample.n_frames, 8 + 2 * j)
+    with_contacts = (tmp_path / "new.csv")
+    export(sample, with_contacts, "csv")
+    _, new_values = read(with_contacts)
+    np.testing.assert_array_equal(new_values[:, :-2], values)  # the contact columns are only appended

@@ -133,9 +133,18 @@ def test_convert_file_equals_convert(tmp_path, name, stabilise):
     whole = convert(load_motion(clip), "talos", chunk_frames=chunk, stabilise=stabilise)
     summary = convert_file(clip, tmp_path / "out.npz", "talos", chunk_frames=chunk, stabilise=stabilise)
     parts = load_trajectory(tmp_path / "out.npz")
+    # a kinematic stepping conversion (the CMU jumps step) solves a QP per frame in sequence: the last
+    # bits of proxsuite's sums (they depend on memory alignment) carry on from frame to frame
+    stepping = whole.footsteps is not None
     for key in ("base_position", "base_orientation", "joint_positions", "joint_velocities", "com", "zmp",
                 "support_polygon"):
-        assert np.array_equal(getattr(parts, key), getattr(whole, key)), key
+        if stepping:       # 1e-7 m or rad of a configuration is 1e-5 of a difference at 120 fps
+            assert np.allclose(getattr(parts, key), getattr(whole, key), rtol=1e-5, atol=1e-5), key
+        else:
+            assert np.array_equal(getattr(parts, key), getattr(whole, key)), key
+    if stepping:
+        np.testing.assert_array_equal(parts.contacts, whole.contacts)
+        np.testing.assert_allclose(parts.footsteps, whole.footsteps, atol=1e-7)
     # the per-sole split is a QP per frame; its last bits may differ between the two runs (proxsuite's
     # vectorised sums), so a joint exactly at its limit may count on one side and not the other. A
     # kinematic trajectory asks the soles for what they cannot give on many frames, where the split is
@@ -154,7 +163,8 @@ def test_convert_file_equals_convert(tmp_path, name, stabilise):
             assert abs(sp[key] - value) <= 1, key
             continue
         if isinstance(value, float) and not np.isnan(value):
-            assert sp[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key
+            tol = 1e-5 if stepping else 1e-12
+            assert sp[key] == pytest.approx(value, rel=tol, abs=tol), key
         elif isinstance(value, float):
             assert np.isnan(sp[key]), key
         else:

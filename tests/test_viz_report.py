@@ -108,3 +108,109 @@ def test_inset_polygon_and_drift_series(report):
     drift = sole_drift(load_robot("talos"), traj)
     assert set(drift) == {"left", "right"}
     assert drift["left"]["position_mm"][0] == 0.0 and drift["left"]["position_mm"].max() < 1e-3
+
+
+WALK = DATA / "mocap" / "bandai" / "dataset-1_walk_normal_001.bvh"
+
+
+@pytest.fixture(scope="module")
+def walk_report(tmp_path_factory):
+    """The report of the Bandai walk clip on TALOS, converted stepping (footsteps, both contact sets)."""
+    from retarget.viz.report import write_report
+
+    _, traj = converted(require(WALK), "talos", stabilise=False)
+    assert traj.footsteps is not None and traj.contacts is not None and traj.human_contacts is not None
+    return traj, write_report(traj, tmp_path_factory.mktemp("walk_report"))
+
+
+def test_stepping_report_draws_footsteps_and_gait(walk_report):
+    from PIL import Image
+
+    traj, rep = walk_report
+    entries = {f["file"]: f for f in rep.files}
+    text = (rep.directory / "summary.md").read_text()
+    for name in ("footsteps.png", "gait.png"):
+        f = entries[name]
+        with Image.open(rep.directory / name) as im:
+            image = np.asarray(im.convert("RGB"))
+        assert image.shape == (f["height"], f["width"], 3) and min(image.shape[:2]) >= 250
+        assert 0.01 < np.any(image < 200, axis=2).mean() < 0.9
+        assert f"]({name})" in text and f["caption"] in text  # the image and its one-sentence caption
+    # the stepping figures of the conversion summary, as a table
+    figures = traj.metadata["summary"]["stepping_figures"]
+    assert "## Stepping" in text
+    assert f"| steps, person: left / right | {figures['steps_person']['left']} / " \
+           f"{figures['steps_person']['right']} |" in text
+    assert f"| steps, robot: left / right | {figures['steps_robot']['left']} / " \
+           f"{figures['steps_robot']['right']} |" in text
+    for key, spec in (("base_travel_ratio", ".3f"), ("contact_f1", ".3f"), ("foot_skate_percent", ".2f")):
+        assert format(figures[key], spec) in text, key
+    for label in ("stance slip", "sole penetration"):
+        assert f"| {label}" in text
+    data = json.loads((rep.directory / "summary.json").read_text())
+    assert {"footsteps.png", "gait.png"} <= {f["file"] for f in data["files"]}
+
+
+def test_fixed_feet_report_has_no_stepping_figures(report, tmp_path):
+    import dataclasses
+
+    from retarget.viz.report import write_report
+
+    traj, rep = report
+    assert traj.footsteps is None
+    text = (rep.directory / "summary.md").read_text()
+    assert "footsteps.png" not in text and "gait.png" not in text and "## Stepping" not in text
+    assert not (rep.directory / "footsteps.png").exists() and not (rep.directory / "gait.png").exists()
+    # an old file: no contact fields at all
+    old = dataclasses.replace(traj, contacts=None, human_contacts=None, footsteps=None)
+    again = write_report(old, tmp_path)
+    assert {f["file"] for f in again.files} == {f["file"] for f in rep.files} - {"fidelity.png"}
+
+
+def test_footstep_plot_places_the_sole_rectangles(walk_report):
+    from ik.robot import load_robot
+    from retarget.footsteps import rectangle_corners
+    from retarget.viz import plots
+
+    traj, _ = walk_report
+    soles = load_robot("talos").profile.soles
+    fig = plots.footsteps(traj, {side: s.corners() for side, s in soles.items()})
+    patches = fig.axes[0].patches
+    robot = [p for p in patches if p.get_fill()]
+    person = [p for p in patches if not p.get_fill()]
+    steps = traj.footsteps
+    assert len(robot) == len(person) == len(steps)
+    order = plots.footstep_order(steps)
+    assert np.all(np.diff(steps[order, 4]) >= 0)  # numbered in time order
+    for k, i in enumerate(order):
+        s = soles["left" if steps[i, 0] == 0 else "right"]
+        rect = (*s.x, *s.y)
+        np.testing.assert_allclose(robot[k].get_xy()[:4],
+                                   rectangle_corners(steps[i, 1:3], steps[i, 3], rect), atol=1e-9)
+        np.testing.assert_allclose(person[k].get_xy()[:4],
+                                   rectangle_corners(steps[i, 6:8], steps[i, 8], rect), atol=1e-9)
+        assert person[k].get_linestyle() != "-"  # dashed outline
+        assert robot[k].get_facecolor()[:3] == person[k].get_edgecolor()[:3]  # one colour per side
+    texts = {t.get_text() for t in fig.axes[0].texts}
+    assert {str(n) for n in range(1, len(steps) + 1)} <= texts
+
+
+def test_gait_bars_are_the_contact_frames(walk_report):
+    import dataclasses
+
+    from retarget.viz import plots
+
+    traj, _ = walk_report
+    fig = plots.gait(traj)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["robot right", "person right", "robot left",
+                                                          "person left"]
+    flags = [traj.human_contacts[:, 0], traj.contacts[:, 0], traj.human_contacts[:, 1], traj.contacts[:, 1]]
+    bars = [c for c in ax.collections if len(c.get_paths())]
+    assert len(bars) == 4
+    for coll, flag in zip(bars, flags, strict=True):
+        width = sum(p.get_extents().width for p in coll.get_paths())
+        assert width == pytest.approx(flag.sum() / traj.fps, abs=1e-9)
+    # without the person's contacts the rows say so, and nothing fails
+    fig = plots.gait(dataclasses.replace(traj, human_contacts=None))
+    assert sum(t.get_text() == "not recorded" for t in fig.axes[0].texts) == 2

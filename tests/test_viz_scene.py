@@ -130,3 +130,40 @@ def test_a_foreign_capture_is_refused(wave):
         build_scene(traj, motion=retarget.load_motion(SAMPLE))
     with pytest.raises(InputError, match="do not match robot g1"):
         build_scene(traj, robot="g1")
+
+
+WALK = DATA / "mocap" / "bandai" / "dataset-1_walk_normal_001.bvh"
+
+
+def test_footsteps_lie_on_the_floor_as_sole_rectangles(wave):
+    from ik.robot import load_robot
+    from retarget.footsteps import rectangle_corners
+    from retarget.viz.scene import FOOTSTEP_COLOURS, build_scene
+
+    _, traj = converted(require(WALK), "talos", stabilise=False)
+    scene = build_scene(traj)
+    paths = [p for p in scene.objects if p.startswith("markers/footsteps/")]
+    steps = traj.footsteps
+    assert len(paths) == len(steps)
+    soles = load_robot("talos").profile.soles
+    order = np.lexsort((steps[:, 0], steps[:, 4]))
+    for number, (path, i) in enumerate(zip(paths, order, strict=True), start=1):
+        side = "left" if steps[i, 0] == 0 else "right"
+        assert path == f"markers/footsteps/step_{number:02d}_{side}"
+        box, placement = scene.objects[path], scene.placements[path]
+        assert box.material.color == FOOTSTEP_COLOURS[side] and box.material.properties["depthTest"] is False
+        lx, ly, lz = box.geometry.lengths
+        assert lz <= 0.005  # thin and flat
+        # the box's top face corners, in the world, are the footstep's sole rectangle on the floor
+        top = np.array([[sx * lx / 2, sy * ly / 2, lz / 2, 1.0]
+                        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        world = (placement @ top.T).T
+        rect = (*soles[side].x, *soles[side].y)
+        np.testing.assert_allclose(world[:, :2], rectangle_corners(steps[i, 1:3], steps[i, 3], rect),
+                                   atol=1e-9)
+        np.testing.assert_allclose(world[:, 2], lz, atol=1e-12)
+        assert np.all(world[:, 2] < 0.01)
+    # a fixed-feet trajectory (the wave, stabilised) has no footsteps: none drawn
+    _, wave_traj, wave_scene = wave
+    assert wave_traj.footsteps is None
+    assert not any(p.startswith("markers/footsteps") for p in wave_scene.objects)

@@ -164,3 +164,28 @@ def test_live_viewer_serves_the_scene():
     finally:
         result.close()
     assert proc.poll() is not None  # the server is gone
+
+
+WALK = DATA / "mocap" / "bandai" / "dataset-1_walk_normal_001.bvh"
+
+
+def test_export_draws_the_footsteps(tmp_path):
+    """A stepping trajectory's footsteps reach the page: a flat box per footstep, placed as the scene says."""
+    from retarget.viz.scene import build_scene
+    from retarget.viz.viewer import export_html, scene_commands
+
+    _, traj = converted(require(WALK), "talos", stabilise=False)
+    scene = build_scene(traj)
+    commands = scene_commands(export_html(scene, tmp_path / "walk_talos.html").read_text())
+    prefix = "/meshcat/retarget/markers/footsteps/"
+    objects = {c["path"]: c["object"] for c in commands
+               if c["type"] == "set_object" and c["path"].startswith(prefix)}
+    placed = {c["path"]: c["matrix"] for c in commands
+              if c["type"] == "set_transform" and c["path"].startswith(prefix)}
+    assert len(objects) == len(placed) == len(traj.footsteps)
+    for path, obj in objects.items():
+        (geometry,) = obj["geometries"]
+        assert geometry["type"] == "BoxGeometry" and geometry["depth"] <= 0.005
+        matrix = np.asarray(placed[path]).reshape(4, 4).T  # three.js matrices are column-major
+        np.testing.assert_allclose(matrix, scene.placements[path.removeprefix("/meshcat/retarget/")],
+                                   atol=1e-6)

@@ -117,7 +117,8 @@ def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float,
         return None
 
     def framed(clip):
-        return np.concatenate([np.repeat(clip[:1], n_lead, axis=0), clip, np.repeat(clip[-1:], n_out, axis=0)])
+        return np.concatenate([np.repeat(clip[:1], n_lead, axis=0), clip,
+                               np.repeat(clip[-1:], n_out, axis=0)])
 
     stance = framed(phases.stance)
     swing = _typical_swing(phases)

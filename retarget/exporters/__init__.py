@@ -2,8 +2,9 @@
 
 Formats (``--format``), one module each:
 
-* ``csv`` (:mod:`retarget.exporters.plain_csv`): time, base position, base quaternion x,y,z,w, joints;
-  header row.
+* ``csv`` (:mod:`retarget.exporters.plain_csv`): time, base position, base quaternion x,y,z,w, joints,
+  and where the trajectory has them joint torques and sole contacts (``left_contact``,
+  ``right_contact``); header row.
 * ``isaaclab-amp`` (:mod:`retarget.exporters.isaaclab_amp`): Isaac Lab AMP NPZ: dofs, every link's pose
   (quaternion w,x,y,z) and velocity, world frame.
 * ``beyondmimic`` (:mod:`retarget.exporters.beyondmimic`): headerless CSV: base x,y,z, quaternion x,y,z,w,

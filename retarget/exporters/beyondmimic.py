@@ -16,6 +16,8 @@ the command line prints and which must be passed to the converter (``--input_fps
 order is the model's (for the bundled G1, the 29 joints left leg, right leg, waist yaw/roll/pitch,
 left arm, right arm, the order of the Unitree LAFAN1 retargeting CSVs this format comes from).
 Numbers have 12 significant digits.
+Foot contacts: the format has no column for them (the converter reads every column after the 7th as
+a joint), so the trajectory's ``contacts`` are not exported.
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ link_body_list   (B,)       --      ``list`` of link names, root link first
 Arrays are float64 ``numpy.ndarray``. They are pickled as ``numpy.ndarray(shape, dtype, buffer)``
 (protocol 4), which refers only to ``numpy.ndarray``, so the file loads with any NumPy 1.x or 2.x
 (NumPy 2's own array pickles name ``numpy._core``, which NumPy before 1.26 lacks).
+Foot contacts: GMR's motion dict has no key for them, so the trajectory's ``contacts`` are not exported.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ body_angular_velocities  (N, B, 3)  rad/s   link angular velocities, world axes
 Velocities: Pinocchio frame velocities in ``LOCAL_WORLD_ALIGNED`` at the generalised velocity from
 central finite differences on the configuration manifold (one-sided at the ends); see
 :mod:`retarget.exporters.bodies`. All arrays are float64 (the loader converts them to float32 tensors).
+Foot contacts: the AMP motion file has no key for them, so the trajectory's ``contacts`` are not exported.
 """
 
 from __future__ import annotations

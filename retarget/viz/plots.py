@@ -16,6 +16,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
+from retarget.contacts import runs
 from retarget.files import atomic_write_bytes
 from stabiliser.support import signed_distance
 
@@ -26,6 +27,9 @@ POLYGON_COLOUR = "#1f5fbf"
 HUMAN_COLOUR = "#6a3fb5"
 ROBOT_COLOUR = "#1f77b4"
 LEAD_IN_COLOUR = "#cccccc"
+#: Left / right foot colours (footsteps, gait and foot drift).
+SIDE_COLOURS = {"left": "#1f77b4", "right": "#ff7f0e"}
+BASE_COLOUR = "#333333"
 
 
 def new_figure(width_px: int, height_px: int) -> Figure:
@@ -300,7 +304,7 @@ def foot_drift(trajectory, drift: dict[str, dict[str, np.ndarray]]) -> Figure:
     fig = new_figure(1000, 560)
     axes = fig.subplots(2, 1, sharex=True)
     t = trajectory.times
-    styles = {"left": {"color": "#1f77b4"}, "right": {"color": "#ff7f0e", "ls": "--"}}
+    styles = {"left": {"color": SIDE_COLOURS["left"]}, "right": {"color": SIDE_COLOURS["right"], "ls": "--"}}
     rows = (("position_mm", "position drift (mm)"), ("rotation_deg", "rotation drift (deg)"))
     for ax, (key, label) in zip(axes, rows, strict=True):
         _lead_in(ax, trajectory)
@@ -314,6 +318,109 @@ def foot_drift(trajectory, drift: dict[str, dict[str, np.ndarray]]) -> Figure:
     axes[-1].set_xlabel("time (s)")
     axes[-1].set_xlim(0.0, trajectory.n_frames / trajectory.fps)
     fig.suptitle(f"Foot drift from the first frame ({trajectory.robot}, {_clip_name(trajectory)})")
+    return fig
+
+
+# -- stepping -------------------------------------------------------------------------------------
+def _placed(corners: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """(4, 2) sole-frame corners (4, 2 or 3) turned by ``yaw`` and moved to (x, y), world."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.asarray(corners, dtype=float)[:, :2] @ np.array([[c, s], [-s, c]]) + [x, y]
+
+
+def footstep_order(footsteps: np.ndarray) -> np.ndarray:
+    """Row indices of a (K, 9) footstep table in time order (first frame, then side)."""
+    steps = np.asarray(footsteps, dtype=float)
+    return np.lexsort((steps[:, 0], steps[:, 4]))
+
+
+def footsteps(trajectory, soles: dict[str, np.ndarray], sides: tuple[str, ...] = ("left", "right")) -> Figure:
+    """Top view of a stepping trajectory: the robot's footsteps (filled sole rectangles, numbered in
+    time order), the person's footprints they come from (scaled, placed in the robot's world; the
+    same rectangle, dashed) and the base path.
+
+    Args:
+        trajectory: a trajectory with ``footsteps`` (K, 9), columns
+            :data:`retarget.footsteps.FOOTSTEP_COLUMNS`.
+        soles: side -> (4, 3) or (4, 2) sole rectangle corners in the sole frame, m.
+        sides: the side names of the table's side column (0, 1).
+    """
+    steps = np.asarray(trajectory.footsteps, dtype=float)
+    base = np.asarray(trajectory.base_position, dtype=float)[:, :2]
+    robot = {i: _placed(soles[sides[int(r[0])]], r[1], r[2], r[3]) for i, r in enumerate(steps)}
+    person = {i: _placed(soles[sides[int(r[0])]], r[6], r[7], r[8]) for i, r in enumerate(steps)}
+    pts = np.vstack([base, *robot.values(), *person.values()])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * max(float(max(hi - lo)), 0.5)
+    lo, hi = lo - pad, hi + pad
+    width = 1400
+    height = int(np.clip(width * (hi[1] - lo[1]) / (hi[0] - lo[0]) + 190, 360, 1100))
+    fig = new_figure(width, height)
+    ax = fig.add_subplot()
+    labelled: set[str] = set()
+    for number, i in enumerate(footstep_order(steps), start=1):
+        side = sides[int(steps[i, 0])]
+        colour = SIDE_COLOURS.get(side, ROBOT_COLOUR)
+        first = side not in labelled
+        labelled.add(side)
+        ax.add_patch(PolygonPatch(person[i], closed=True, fill=False, edgecolor=colour, lw=1.0, ls="--",
+                                  label=f"person {side} footprint (scaled)" if first else None, zorder=2))
+        ax.add_patch(PolygonPatch(robot[i], closed=True, facecolor=colour, edgecolor=colour, alpha=0.45,
+                                  lw=1.0, label=f"robot {side} footstep" if first else None, zorder=3))
+        ax.annotate(str(number), robot[i].mean(axis=0), ha="center", va="center", fontsize=7, zorder=5)
+    ax.plot(base[:, 0], base[:, 1], color=BASE_COLOUR, lw=1.4, label="base path", zorder=4)
+    ax.plot(*base[0], "o", color=BASE_COLOUR, ms=5, zorder=4, label="base start")
+    ax.plot(*base[-1], "s", color=BASE_COLOUR, ms=5, mfc="white", zorder=4, label="base end")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.set_xlabel("x, forward (m)")
+    ax.set_ylabel("y, left (m)")
+    fig.legend(loc="outside lower center", ncol=4, fontsize=9, frameon=False)
+    fig.suptitle(f"Footsteps, top view ({trajectory.robot}, {_clip_name(trajectory)}): robot footsteps "
+                 f"filled and numbered in time order, the person's scaled footprints dashed")
+    return fig
+
+
+def gait(trajectory, sides: tuple[str, ...] = ("left", "right")) -> Figure:
+    """Gait diagram: per foot, the frames the person's foot (``human_contacts``) and the robot's sole
+    (``contacts``) are on the ground, as bars against time; robot stances carry the number of their
+    footstep (the order of :func:`footsteps`). A row without its flags says so."""
+    fig = new_figure(1200, 420)
+    ax = fig.add_subplot()
+    dt = 1.0 / trajectory.fps
+    rows = [(who, i, side) for i, side in enumerate(sides) for who in ("person", "robot")]
+    flags = {"person": trajectory.human_contacts, "robot": trajectory.contacts}
+    _lead_in(ax, trajectory)
+    for r, (who, i, side) in enumerate(rows):
+        y = len(rows) - 1 - r
+        contact = flags[who]
+        if contact is None:
+            ax.text(0.5 * trajectory.n_frames * dt, y, "not recorded", ha="center", va="center", fontsize=9,
+                    color="#555555")
+            continue
+        bars = [(a * dt, (b - a + 1) * dt) for a, b, on in runs(np.asarray(contact)[:, i]) if on]
+        colour = SIDE_COLOURS.get(side, ROBOT_COLOUR)
+        ax.broken_barh(bars, (y - 0.35, 0.7), facecolors=colour, alpha=0.45 if who == "person" else 0.9,
+                       edgecolor=colour, lw=0.8)
+    if trajectory.footsteps is not None:
+        steps = np.asarray(trajectory.footsteps, dtype=float)
+        for number, k in enumerate(footstep_order(steps), start=1):
+            side = int(steps[k, 0])
+            r = rows.index(("robot", side, sides[side]))
+            mid = 0.5 * (steps[k, 4] + steps[k, 5] + 1) * dt
+            ax.text(mid, len(rows) - 1 - r, str(number), ha="center", va="center", fontsize=7, color="white",
+                    zorder=5)
+    ax.set_yticks(range(len(rows)), [f"{who} {side}" for who, _, side in reversed(rows)])
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    ax.set_xlim(0.0, trajectory.n_frames * dt)
+    ax.set_xlabel("time (s)")
+    ax.grid(True, axis="x", lw=0.4, alpha=0.5)
+    if int(trajectory.metadata.get("lead_in_frames", 0)) > 0:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    fig.suptitle(f"Gait: feet on the ground, person against robot ({trajectory.robot}, "
+                 f"{_clip_name(trajectory)}); robot stances numbered by footstep")
     return fig
 
 

@@ -12,12 +12,16 @@ foot_drift.png              sole position (mm) and rotation (deg) drift from the
 torque.png                  (format 2) joint torque / motor limit over time, and its peak per joint
 cop.png                     (format 2) each sole's centre of pressure in the sole, with the CoP margin
 fidelity.png                (with the capture) each posture descriptor, person against robot
+footsteps.png               (stepping) top view: the robot's footsteps (numbered in time order), the
+                            person's scaled footprints (dashed) and the base path
+gait.png                    (stepping) gait diagram: person and robot foot contacts per foot over time
 summary.json                ``summary``: the trajectory's own ``metadata["summary"]`` (NaN written as null);
                             ``measured``: the same balance figures recomputed from the arrays, plus
                             peak velocity fraction and limit clearance per joint, sole drift per side,
                             fidelity per descriptor (with the capture); ``files``: every file with its
-                            size in pixels
-summary.md                  the same for people, with the plots inline
+                            size in pixels (and a one-sentence ``caption`` for some)
+summary.md                  the same for people, with the plots inline; with the summary's
+                            ``stepping_figures``, a table of them
 =========================== ============================================================================
 
 Every file is written atomically; a failure leaves no partial file (earlier files stay).
@@ -101,10 +105,13 @@ class _Plotter:
         self.report, self.total, self.progress = report, total, progress
         self.done = 0
 
-    def __call__(self, fig, name: str, title: str) -> None:
+    def __call__(self, fig, name: str, title: str, caption: str | None = None) -> None:
         plots.save_png(fig, self.report.directory / name)
         w, h = (int(round(v)) for v in fig.get_size_inches() * plots.DPI)
-        self.report.files.append({"file": name, "title": title, "width": w, "height": h})
+        entry = {"file": name, "title": title, "width": w, "height": h}
+        if caption:
+            entry["caption"] = caption
+        self.report.files.append(entry)
         self.done += 1
         if self.progress:
             self.progress("plotting", self.done, self.total)
@@ -151,6 +158,15 @@ def _plot(emit: _Plotter, trajectory, rob: Robot, groups: dict[str, np.ndarray],
         rects = {side: (rob.profile.soles[side].x, rob.profile.soles[side].y) for side in SOLES}
         emit(plots.sole_pressure(trajectory, rects, rob.profile.balance.get("cop_margin")), "cop.png",
              "Centre of pressure in each sole")
+    if trajectory.footsteps is not None and len(trajectory.footsteps):
+        corners = {side: rob.profile.soles[side].corners() for side in SOLES}
+        emit(plots.footsteps(trajectory, corners, SOLES), "footsteps.png", "Footsteps",
+             "Top view of the robot's footsteps as filled sole rectangles (left and right colours, numbered "
+             "in time order), the person's footprints they come from, scaled into the robot's world, as "
+             "the same rectangle dashed, and the base path.")
+        emit(plots.gait(trajectory, SOLES), "gait.png", "Gait diagram",
+             "Gait diagram: the frames each foot is on the ground, person (contact phases) against robot "
+             "(sole contacts), left and right, with each robot stance numbered by its footstep.")
     if motion is None:
         return usage, drift, None
     fid = series.fidelity_series(rob, trajectory, motion)
@@ -211,7 +227,8 @@ def write_report(trajectory, out_dir: str | Path, motion=None, robot=None,
     out.mkdir(parents=True, exist_ok=True)
     report = Report(directory=out)
     groups = _groups(rob)
-    total = 6 + len(groups) + (1 if motion is not None else 0)
+    stepping = trajectory.footsteps is not None and len(trajectory.footsteps) > 0
+    total = 6 + len(groups) + (1 if motion is not None else 0) + (2 if stepping else 0)
     centre = polygon_centre(np.asarray(trajectory.support_polygon, dtype=float))
     usage, drift, fid_stats = _plot(_Plotter(report, total, progress), trajectory, rob, groups, centre,
                                     motion)
@@ -287,6 +304,7 @@ def markdown(data: dict[str, Any]) -> str:
               "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     lines.append("")
+    lines += _stepping_lines(s.get("stepping_figures"))
     fid_summary = s.get("fidelity", {})
     if "fidelity" in m or fid_summary:
         lines += ["## Imitation fidelity (deg)", "", "| descriptor | mean | p95 | frames |",
@@ -307,5 +325,44 @@ def markdown(data: dict[str, Any]) -> str:
     lines += ["## Plots", ""]
     for f in data["files"]:
         if f["file"].endswith(".png"):
-            lines += [f"### {f['title']}", "", f"![{f['title']}]({f['file']})", ""]
+            lines += [f"### {f['title']}", ""]
+            if f.get("caption"):
+                lines += [f["caption"], ""]
+            lines += [f"![{f['title']}]({f['file']})", ""]
     return "\n".join(lines)
+
+
+def _per_foot(figures: dict, key: str, spec: str = "d") -> str:
+    """``left / right`` of a per-foot figure (``n/a`` where missing)."""
+    v = figures.get(key) or {}
+    return f"{_fmt(v.get('left'), spec)} / {_fmt(v.get('right'), spec)}"
+
+
+def _rounded(value, digits: int = 3):
+    """A number rounded for display, without a negative zero (None stays None)."""
+    return None if value is None else round(float(value), digits) + 0.0
+
+
+def _stepping_lines(figures: dict | None) -> list[str]:
+    """The stepping figures of a conversion summary (:mod:`retarget.conversion.stepping_figures`) as a
+    Markdown table; nothing without them."""
+    if not figures:
+        return []
+    travel = ""
+    if "base_travel_m" in figures:
+        travel = (f" (robot {_fmt(figures.get('base_travel_m'), '.2f')} m, person scaled "
+                  f"{_fmt(figures.get('person_travel_scaled_m'), '.2f')} m)")
+    rows = [
+        ("steps, person: left / right", _per_foot(figures, "steps_person")),
+        ("steps, robot: left / right", _per_foot(figures, "steps_robot")),
+        *([("footsteps planned: left / right", _per_foot(figures, "footsteps_planned"))]
+          if "footsteps_planned" in figures else []),
+        ("base travel ratio, robot / person scaled", _fmt(figures.get("base_travel_ratio"), ".3f") + travel),
+        ("stance slip, max (mm)", _fmt(_rounded(figures.get("stance_slip_mm")), ".3f")),
+        ("sole penetration, deepest (mm)", _fmt(_rounded(figures.get("sole_penetration_mm")), ".3f")),
+        ("contact F1, robot soles against the person's stance", _fmt(figures.get("contact_f1"), ".3f")),
+        ("foot skate (% of frames, both feet)", _fmt(figures.get("foot_skate_percent"), ".2f")),
+    ]
+    lines = ["## Stepping", "", "| figure | conversion summary |", "|---|---|"]
+    lines += [f"| {a} | {b} |" for a, b in rows]
+    return [*lines, ""]

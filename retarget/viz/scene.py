@@ -13,8 +13,10 @@ Scene tree (paths below the root ``retarget``; world frame, z up, metres):
 * ``markers/support_polygon`` (blue edges), ``markers/polygon_centre`` (black dot),
   ``markers/zmp`` (red disc, per frame) and ``markers/zmp_path`` (its whole trace),
   ``markers/com`` (green ball at the CoM, per frame), ``markers/com_line`` (plumb line) and
-  ``markers/com_ground`` (green disc at the CoM's ground projection, per frame). Markers are drawn
-  on top of the robot (no depth test) so the feet never hide them.
+  ``markers/com_ground`` (green disc at the CoM's ground projection, per frame),
+  ``markers/footsteps/step_<i>_<side>`` (a stepping trajectory's footsteps, numbered in time order:
+  thin flat boxes of the sole rectangle on the floor, blue left and orange right, static). Markers
+  are drawn on top of the robot (no depth test) so the feet never hide them.
 * ``human/joint_<segment>`` spheres and ``human/bone_<segment>`` cylinders: the person, scaled to
   the robot and standing beside it (:mod:`retarget.viz.skeleton`).
 
@@ -52,6 +54,7 @@ ZMP_COLOUR = 0xD62728
 COM_COLOUR = 0x2CA02C
 POLYGON_COLOUR = 0x1F5FBF
 HUMAN_COLOUR = 0x6A3FB5
+FOOTSTEP_COLOURS = {"left": 0x1F77B4, "right": 0xFF7F0E}
 BONE_COLOUR = 0xA58BD9
 BACKGROUND_TOP = (0.86, 0.89, 0.93)
 BACKGROUND_BOTTOM = (0.56, 0.62, 0.70)
@@ -208,6 +211,7 @@ def build_scene(trajectory, robot=None, motion=None, progress: Progress | None =
     scene = Scene(fps=float(trajectory.fps), n_frames=trajectory.n_frames, skipped=skipped)
     _add_robot(scene, model, parts, trajectory.configurations(), progress)
     _add_markers(scene, trajectory)
+    _add_footsteps(scene, trajectory, {side: spec.corners() for side, spec in rob.profile.soles.items()})
     if motion is not None:
         # side by side with a gap: the robot's reach to its right plus the person's reach to their left
         robot_right = -min(float(t.position[:, 1].min())
@@ -324,6 +328,28 @@ def _add_markers(scene: Scene, trajectory) -> None:
     scene.tracks["markers/com_line"] = PoseTrack(np.column_stack([com[:, :2], np.zeros(n)]), identity,
                                                  scale=np.column_stack([np.ones((n, 2)),
                                                                         np.maximum(com[:, 2], 1e-6)]))
+
+
+def _add_footsteps(scene: Scene, trajectory, soles: dict[str, np.ndarray], sides=("left", "right"),
+                   thickness: float = 0.002) -> None:
+    """The trajectory's footsteps (none without them): per row of ``footsteps`` a flat box of the
+    sole rectangle (``soles``: side -> (4, 3) corners in the sole frame) on z = 0, turned by its yaw."""
+    if trajectory.footsteps is None:
+        return
+    steps = np.asarray(trajectory.footsteps, dtype=float)
+    order = np.lexsort((steps[:, 0], steps[:, 4]))  # time order, as the report numbers them
+    for number, i in enumerate(order, start=1):
+        side = sides[int(steps[i, 0])]
+        corners = np.asarray(soles[side], dtype=float)
+        lo, hi = corners[:, :2].min(axis=0), corners[:, :2].max(axis=0)
+        x, y, yaw = steps[i, 1:4]
+        placement = np.eye(4)
+        placement[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        placement[:3, 3] = [x, y, 0.5 * thickness]
+        path = f"markers/footsteps/step_{number:02d}_{side}"
+        scene.objects[path] = mg.Mesh(mg.Box([float(v) for v in (*(hi - lo), thickness)]),
+                                      _marker_material(FOOTSTEP_COLOURS.get(side, 0x777777), 0.45))
+        scene.placements[path] = placement @ _translation(np.array([*(0.5 * (lo + hi)), 0.0]))
 
 
 def _bone_rotation(d: np.ndarray) -> np.ndarray:
