@@ -41,6 +41,9 @@ __all__ = ["SteppingTracker", "SteppingWeights", "bent_knee_limits", "sole_place
 SWING_WEIGHT = 10.0
 #: How far (rad) the knees stay from straight.
 KNEE_BEND = 0.1
+#: A standing sole missing its placement by more than this (m, rad) after a frame's corrections
+#: makes the frame be solved again without the swinging soles' rows.
+STANCE_TOLERANCE = 1e-5
 #: Largest number of corrections per frame.
 CORRECTIONS = 10
 #: Share of every velocity bound the first solve of a frame leaves to the corrections.
@@ -115,51 +118,66 @@ class SteppingTracker:
 
         ``stance`` (one flag per sole, default all True) says which soles stand: where the soles
         cannot all be met inside the joint bounds, the swinging ones give way first (their rows
-        move into the objective, their corners kept above the floor), then the standing ones."""
-        c, dt = self.config, self.dt
+        move into the objective, their corners kept above the floor; if the standing soles still
+        miss, the frame is solved again without the swinging soles' rows), then the standing ones."""
+        c = self.config
         stance = [True] * len(self.frames) if stance is None else list(stance)
         order = [i for i, s in enumerate(stance) if not s] + [i for i, s in enumerate(stance) if s]
-        soft = 6 * (len(order) - sum(stance))
-        bounds = self.limit.compute_bounds(c.q, self.fps)
+        swinging = len(order) - sum(stance)
+        start = c.q.copy()
+        bounds = self.limit.compute_bounds(start, self.fps)
         bounds.lower[:6], bounds.upper[:6] = -BASE_SPEED, BASE_SPEED
+        v_star = self._reaching_velocity(start, joint_target, base_position, base_rotation)
+        q, relaxed, missed = self._solve_frame(start, soles, order, swinging, v_star, bounds, True)
+        if swinging and missed > STANCE_TOLERANCE:
+            q, relaxed, missed = self._solve_frame(start, soles, order, swinging, v_star, bounds, False)
+        c.update(q)
+        self.worst_sole_error = max(self.worst_sole_error, missed)
+        self.relaxed_frames += int(relaxed)
+        self.q = c.q.copy()
+        return self.q
+
+    def _solve_frame(self, start: np.ndarray, soles: list[pin.SE3], order: list[int], swinging: int,
+                     v_star: np.ndarray, bounds: Bounds,
+                     follow_swing: bool) -> tuple[np.ndarray, bool, float]:
+        """One frame from ``start``: the step, then the corrections. Returns the configuration,
+        whether the soles' rows were relaxed, and the standing soles' largest error. Without
+        ``follow_swing`` the swinging soles' rows are left out (only kept above the floor)."""
+        c, dt = self.config, self.dt
+        soft = 6 * swinging
+        c.update(start)
         # the first solve keeps a share of every bound for the corrections of its linearisation
         first = Bounds(bounds.lower * (1.0 - CORRECTION_SHARE), bounds.upper * (1.0 - CORRECTION_SHARE))
-        a, b = self._sole_rows(soles, order, soft // 6)
+        a, b = self._sole_rows(soles, order, swinging)
         b[:soft] = _capped(b[:soft], self.swing_scale * dt)
-        v_star = self._reaching_velocity(c.q, joint_target, base_position, base_rotation)
-        floor = self._floor_rows(order[:soft // 6], 0.0)
+        rows = slice(0 if follow_swing else soft, None)
         self.solver.accept(None)          # no warm start: proxsuite's warm-started answers missed the rows
-        result = self.solver.solve(a, b / dt, v_star, first, self.w, com_rows=soft, inequalities=floor)
-        relaxed = result.relaxed
-        start = c.q
+        result = self.solver.solve(a[rows], b[rows] / dt, v_star, first, self.w, com_rows=soft - rows.start,
+                                   inequalities=self._floor_rows(order[:swinging], 0.0))
+        relaxed = result.relaxed or not follow_swing
         total = result.velocity * dt
         q = pin.integrate(self.model, start, total)
         for it in range(CORRECTIONS):
             c.update(q)
-            a, b = self._sole_rows(soles, order, soft // 6)
+            a, b = self._sole_rows(soles, order, swinging)
             if np.max(np.abs(b[soft:]), initial=0.0) <= self.tolerance and (
                     relaxed or np.max(np.abs(b[:soft]), initial=0.0) <= self.tolerance):
                 break
-            lo = np.maximum(bounds.lower * dt - total, -np.inf)
-            hi = np.minimum(bounds.upper * dt - total, np.inf)
             # the first corrections also move a lagging swing sole (no faster than the step did), the
             # last ones only the standing soles
             b[:soft] = _capped(b[:soft], self.swing_scale * dt * CORRECTION_SHARE)
-            rows = slice(0 if it < CORRECTIONS // 3 or not relaxed else soft, None)
+            rows = slice(0 if (it < CORRECTIONS // 3 or not relaxed) and follow_swing else soft, None)
             self.corrector.accept(None)
-            fix = self.corrector.solve(a[rows], b[rows], np.zeros_like(total), Bounds(lo, hi), self.w,
+            fix = self.corrector.solve(a[rows], b[rows], np.zeros_like(total),
+                                       Bounds(bounds.lower * dt - total, bounds.upper * dt - total), self.w,
                                        com_rows=soft - rows.start,
-                                       inequalities=self._floor_rows(order[:soft // 6], 1.0))
+                                       inequalities=self._floor_rows(order[:swinging], 1.0))
             relaxed = relaxed or fix.relaxed
             q = pin.integrate(self.model, q, fix.velocity)      # the correction is about q
             total = pin.difference(self.model, start, q)
-        else:
-            c.update(q)
-        missed = np.abs(self._sole_rows(soles, order)[1][soft:])
-        self.worst_sole_error = max(self.worst_sole_error, float(np.max(missed, initial=0.0)))
-        self.relaxed_frames += int(relaxed)
-        self.q = c.q.copy()
-        return self.q
+        c.update(q)
+        missed = float(np.max(np.abs(self._sole_rows(soles, order)[1][soft:]), initial=0.0))
+        return q, relaxed, missed
 
     def _sole_rows(self, soles: list[pin.SE3], order: list[int],
                    swinging: int = 0) -> tuple[np.ndarray, np.ndarray]:
