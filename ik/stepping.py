@@ -137,6 +137,16 @@ class SteppingTracker:
         self.q = c.q.copy()
         return self.q
 
+    def state(self) -> tuple[np.ndarray, int, float]:
+        """What :meth:`restore` puts back: the configuration and the counters."""
+        return self.q.copy(), self.relaxed_frames, self.worst_sole_error
+
+    def restore(self, state: tuple[np.ndarray, int, float]) -> None:
+        """Undo the steps since :meth:`state` returned ``state``."""
+        q, self.relaxed_frames, self.worst_sole_error = state
+        self.q = q.copy()
+        self.config.update(q)
+
     def _solve_frame(self, start: np.ndarray, soles: list[pin.SE3], order: list[int], swinging: int,
                      v_star: np.ndarray, bounds: Bounds,
                      follow_swing: bool) -> tuple[np.ndarray, bool, float]:

@@ -184,7 +184,16 @@ class ChunkedStepping:
             k = a + i
             base = np.array([plan.base_xy[k, 0], plan.base_xy[k, 1], base_positions[i, 2]])
             soles = [self._sole_target(k, side) for side in (0, 1)]
+            landing = [side for side in (0, 1)
+                       if k > 0 and self.contacts[k, side] and not self.contacts[k - 1, side]]
+            before = self.tracker.state()
             out[i] = self.tracker.step(positions[i], base, rotations[i], soles, list(self.contacts[k]))
+            if landing and self.tracker.relaxed_frames > before[1]:
+                # the soles cannot both stand yet (a joint bound): the landing one keeps descending
+                self.tracker.restore(before)
+                self.contacts[k, landing] = False
+                self.late_frames += len(landing)
+                out[i] = self.tracker.step(positions[i], base, rotations[i], soles, list(self.contacts[k]))
         return out
 
     def _sole_target(self, k: int, side: int):
