@@ -47,7 +47,7 @@ def _convert_options(args: argparse.Namespace) -> dict[str, Any]:
     return dict(solver=args.solver, stabilise=args.stabilise, calibration=args.calibration,
                 smoothing=args.smoothing, lead_in=args.lead_in, velocity_factor=args.velocity_factor,
                 gamma=args.gamma, k_xi=args.k_xi, variable_height=args.variable_height,
-                output_fps=args.output_fps)
+                output_fps=args.output_fps, stepping=args.stepping)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:

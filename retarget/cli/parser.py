@@ -73,7 +73,13 @@ def add_convert(sub) -> None:
                    help="output format (default: from the suffix, else npz)")
     p.add_argument("--solver", choices=("qp", "pinv"), default="qp", help="IK solver (default qp)")
     p.add_argument("--no-stabilise", dest="stabilise", action="store_false",
-                   help="kinematic result only (base placed so the lower sole rests on z = 0)")
+                   help="kinematic result only: on a clip where the person steps the robot steps too "
+                        "(stance soles fixed and flat, legs imitated), else the base placed so the lower "
+                        "sole rests on z = 0")
+    p.add_argument("--stepping", choices=("auto", "off"), default="auto",
+                   help="auto (default): with --no-stabilise the robot takes the person's steps; off: "
+                        "a stepping clip holds the legs at the standing posture (the balanced conversion "
+                        "always does, for now)")
     p.add_argument("--calibration", type=calibration_frame, default="auto",
                    help="calibration frame: auto (T-pose at the start, else first), first, tpose, "
                         "or an index")

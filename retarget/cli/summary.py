@@ -20,9 +20,12 @@ def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
         f"in {s['compute_time_s']:.2f} s "
         f"({s['realtime_factor']:.1f}x real time)",
         f"soles       start height {s['sole_start_height_mm']:.3f} mm; "
-        f"drift {s['sole_drift_mm']:.3f} mm, {s['sole_drift_deg']:.4f} deg",
+        + (f"drift {s['sole_drift_mm']:.3f} mm, {s['sole_drift_deg']:.4f} deg"
+           if not s.get("stepping_figures")
+           else f"stepping: slip within a stance {s['stepping_figures']['stance_slip_mm']:.3f} mm"),
         f"ZMP         margin min {s['zmp_margin_min_mm']:.1f} mm, mean {s['zmp_margin_mean_mm']:.1f} mm"
-        f" ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'} the support polygon on every frame"
+        f" ({'inside' if s['zmp_inside_all_frames'] else 'OUTSIDE'} the support polygon"
+        f"{' of the grounded soles' if s.get('stepping_figures') else ''} on every frame"
         f"{'' if s['zmp_inside_all_frames'] else ': not on every frame'}); distance from centre mean "
         f"{s['zmp_centre_distance_mean_mm']:.1f} mm, max {s['zmp_centre_distance_max_mm']:.1f} mm",
         f"limits      {s['position_limit_violations']} position and "
@@ -35,6 +38,8 @@ def format_summary(s: dict[str, Any], traj, out: Path | None = None) -> str:
     ]
     if "torque_use_max" in s:
         lines.insert(-1, _contact_line(s))
+    if s.get("stepping_figures"):
+        lines.insert(-1, _stepping_line(s["stepping_figures"]))
     detail = [f"{k} {v['mean']:.1f}" for k, v in fid.items() if k not in ("arm", "overall") and v["frames"]]
     if detail:
         lines.append("            " + ", ".join(detail))
@@ -53,3 +58,13 @@ def _contact_line(s: dict[str, Any]) -> str:
     return (f"dynamics    torque max {s['torque_use_max']:.2f} x limit ({s['torque_use_max_joint']}), "
             f"{over} frames over; sole CoP margin min {cop}"
             + (f"; {outside} frames the soles cannot hold within the margin" if outside else ""))
+
+
+def _stepping_line(f: dict[str, Any]) -> str:
+    """Steps (person, robot), base travel, stance slip, penetration, contact agreement, skate."""
+    ratio = "n/a" if f["base_travel_ratio"] is None else f"{f['base_travel_ratio']:.2f}"
+    return (f"stepping    steps person L{f['steps_person']['left']}/R{f['steps_person']['right']}, robot "
+            f"L{f['steps_robot']['left']}/R{f['steps_robot']['right']}; base travel {ratio} x the scaled "
+            f"person's; stance slip {f['stance_slip_mm']:.3f} mm; penetration "
+            f"{f['sole_penetration_mm']:.2f} mm; contact F1 {f['contact_f1']:.3f}; foot skate "
+            f"{f['foot_skate_percent']:.1f}% of frames")

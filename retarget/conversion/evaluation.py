@@ -20,8 +20,9 @@ from ik.robot import Robot
 from retarget import fidelity
 from retarget.conversion.summary import SummaryBuilder, sole_drift
 from retarget.conversion.timeline import ClipBuffer
+from stabiliser.support import signed_distance, support_polygon
 
-__all__ = ["TrajectoryEvaluation", "chunk_bounds"]
+__all__ = ["TrajectoryEvaluation", "chunk_bounds", "grounded_margins"]
 
 
 def chunk_bounds(n: int, chunk: int) -> list[tuple[int, int]]:
@@ -61,6 +62,23 @@ def landmarks_and_soles(model: pin.Model, configurations: np.ndarray, landmark_i
             placement = pin.updateFramePlacement(model, data, f)
             rotations[i, k], positions[i, k] = placement.rotation, placement.translation
     return points, rotations, positions
+
+
+def grounded_margins(zmp: np.ndarray, rotations: np.ndarray, positions: np.ndarray, corners: list[np.ndarray],
+                     grounded: np.ndarray) -> np.ndarray:
+    """(M,) each frame's ZMP distance inside the support polygon of its grounded soles, m (NaN where
+    no sole is on the ground).
+
+    Args:
+        zmp: (M, 2) m. rotations, positions: (S, M, 3, 3), (S, M, 3) the soles (world).
+        corners: per sole its (4, 3) rectangle corners in the sole frame. grounded: (M, S) bool.
+    """
+    out = np.full(len(zmp), np.nan)
+    for k in range(len(zmp)):
+        soles = [corners[i] @ rotations[i, k].T + positions[i, k] for i in np.flatnonzero(grounded[k])]
+        if soles:
+            out[k] = signed_distance(zmp[k:k + 1], support_polygon(soles))[0]
+    return out
 
 
 class TrajectoryEvaluation:
@@ -148,6 +166,9 @@ class TrajectoryEvaluation:
             human = {lm: human_all[:, i] for i, lm in enumerate(self.landmarks)}
             points = {lm: p[c_lo - a:c_hi - a] for lm, p in points.items()}
             errors = fidelity.errors(human, points)
+        margins = None
+        if self.sole_track is not None:
+            margins = grounded_margins(zmp, rotations, positions, self.corners, grounded)
         self.builder.add(zmp, inner[:, robot.idx_q], joint_velocities,
-                         sole_drift(self.builder.sole_start, rotations, positions), errors)
+                         sole_drift(self.builder.sole_start, rotations, positions), errors, margins)
         self.builder.add_contacts(wrenches, torques, levels)

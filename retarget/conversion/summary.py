@@ -121,22 +121,27 @@ class SummaryBuilder:
         self.start_tilt = max(np.degrees(np.linalg.norm(pin.log3(m.rotation))) for m in placements)
         self.n = 0
         self.drift_mm = self.drift_deg = 0.0
-        self.margin_min, self.margin_sum, self.inside = np.inf, 0.0, True
+        self.margin_min, self.margin_sum, self.inside, self.margin_n = np.inf, 0.0, True, 0
         self.dist_sum, self.dist_max = 0.0, -np.inf
         self.pos_viol = self.vel_viol = 0
 
     def add(self, zmp: np.ndarray, joint_positions: np.ndarray, joint_velocities: np.ndarray,
-            drift: tuple[float, float] = (0.0, 0.0), errors: dict[str, np.ndarray] | None = None) -> None:
+            drift: tuple[float, float] = (0.0, 0.0), errors: dict[str, np.ndarray] | None = None,
+            margins: np.ndarray | None = None) -> None:
         """The next frames: zmp (M, 2) m, joint positions (M, J) rad and velocities (M, J) rad/s, the
-        chunk's sole drift (mm, deg) and fidelity errors (descriptor -> (M',) deg)."""
+        chunk's sole drift (mm, deg) and fidelity errors (descriptor -> (M',) deg); ``margins`` (M,)
+        m: the ZMP's distance inside each frame's own support polygon (a stepping trajectory: the
+        grounded soles'; NaN in flight), instead of inside the one polygon."""
         robot = self.robot
         self.n += len(zmp)
         self.drift_mm, self.drift_deg = max(self.drift_mm, drift[0]), max(self.drift_deg, drift[1])
         if errors:
             self.errors.add(errors)
-        margin = signed_distance(zmp, self.polygon)
+        margin = signed_distance(zmp, self.polygon) if margins is None else margins[np.isfinite(margins)]
+        self.margin_n += len(margin)
+        margin = margin if len(margin) else np.full(1, np.inf)
         self.margin_min, self.margin_sum = (min(self.margin_min, float(margin.min())),
-                                            self.margin_sum + float(margin.sum()))
+                                            self.margin_sum + float(margin[np.isfinite(margin)].sum()))
         self.inside = self.inside and bool(np.all(margin > 0))
         dist_centre = np.linalg.norm(zmp - self.centre, axis=1)
         self.dist_sum, self.dist_max = (self.dist_sum + float(dist_centre.sum()),
@@ -192,7 +197,8 @@ class SummaryBuilder:
             "compute_time_s": elapsed, "realtime_factor": (n / self.fps) / max(elapsed, 1e-9),
             "sole_start_height_mm": 1e3 * self.start_height, "sole_start_tilt_deg": self.start_tilt,
             "sole_drift_mm": self.drift_mm, "sole_drift_deg": self.drift_deg,
-            "zmp_margin_min_mm": 1e3 * self.margin_min, "zmp_margin_mean_mm": 1e3 * self.margin_sum / n,
+            "zmp_margin_min_mm": 1e3 * self.margin_min,
+            "zmp_margin_mean_mm": 1e3 * self.margin_sum / max(self.margin_n, 1),
             "zmp_inside_all_frames": self.inside,
             "zmp_centre_distance_mean_mm": 1e3 * self.dist_sum / n,
             "zmp_centre_distance_max_mm": 1e3 * self.dist_max,
