@@ -21,6 +21,16 @@ def corpus(data_dir: Path) -> list[Path]:
     return sorted(p for pattern in CLIP_PATTERNS for p in data_dir.glob(pattern))
 
 
+def corpus_parser(doc: str) -> argparse.ArgumentParser:
+    """The corpus scripts' common arguments: DATA_DIR (default ../shared/data), --robots, --jobs."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("data", nargs="?",
+                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    parser.add_argument("--robots", default="talos,g1")
+    parser.add_argument("--jobs", type=int, default=2)
+    return parser
+
+
 def run_one(job: tuple[str, str, str]) -> dict:
     import retarget
 
@@ -34,12 +44,8 @@ def run_one(job: tuple[str, str, str]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?",
-                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
-    parser.add_argument("--robots", default="talos,g1")
+    parser = corpus_parser(__doc__)
     parser.add_argument("--modes", default="qp,pinv,kinematic")
-    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
     clips = corpus(Path(args.data))
     if not clips:

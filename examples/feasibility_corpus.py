@@ -11,13 +11,15 @@ whose ground wrench the soles cannot supply within their CoP margin, and the arm
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
+from evaluate_corpus import (  # the same clip list (run from examples/: its folder is on sys.path)
+    corpus,
+    corpus_parser,
+)
 
 
 def run_one(job: tuple[str, str]) -> dict:
@@ -36,11 +38,7 @@ def run_one(job: tuple[str, str]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?",
-                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
-    parser.add_argument("--robots", default="talos,g1")
-    parser.add_argument("--jobs", type=int, default=2)
+    parser = corpus_parser(__doc__)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     clips = corpus(Path(args.data))

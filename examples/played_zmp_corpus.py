@@ -13,14 +13,16 @@ percentile.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
+from evaluate_corpus import (  # the same clip list (run from examples/: its folder is on sys.path)
+    corpus,
+    corpus_parser,
+)
 from scipy.interpolate import CubicSpline
 
 
@@ -69,12 +71,8 @@ def run_one(job: tuple[str, str, float]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?",
-                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
-    parser.add_argument("--robots", default="talos,g1")
+    parser = corpus_parser(__doc__)
     parser.add_argument("--rate", type=float, default=1000.0)
-    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
     clips = corpus(Path(args.data))
     jobs = [(str(c), r, args.rate) for c in clips for r in args.robots.split(",")]

@@ -12,13 +12,15 @@ CoP never on a sole's edge).
 
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from evaluate_corpus import corpus  # the same clip list (run from examples/: its folder is on sys.path)
+from evaluate_corpus import (  # the same clip list (run from examples/: its folder is on sys.path)
+    corpus,
+    corpus_parser,
+)
 
 import retarget
 from retarget.physics.simulate import simulate
@@ -49,13 +51,9 @@ def run_one(job: tuple[str, str, bool, str | None]) -> list[dict]:
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?",
-                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
-    parser.add_argument("--robots", default="talos,g1")
+    parser = corpus_parser(__doc__)
     parser.add_argument("--kinematic", action="store_true")
     parser.add_argument("--menagerie", action="store_true", help="also on the Menagerie models")
-    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
     data = Path(args.data)
     clips = corpus(data)

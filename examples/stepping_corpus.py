@@ -13,11 +13,12 @@ holds the legs). ``--all`` adds the clips outside issue 14's list that step too 
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from evaluate_corpus import corpus_parser  # the scripts' common arguments (run from examples/)
 
 CLIPS = ("mocap/bandai/dataset-1_walk_normal_001.bvh", "mocap/bandai/dataset-2_walk_normal_001.bvh",
          "mocap/bandai/dataset-1_walk-left_normal_001.bvh", "mocap/bandai/dataset-1_walk-back_normal_001.bvh",
@@ -42,11 +43,7 @@ def run_one(job: tuple[str, str]) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("data", nargs="?",
-                        default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
-    parser.add_argument("--robots", default="talos,g1")
-    parser.add_argument("--jobs", type=int, default=2)
+    parser = corpus_parser(__doc__)
     parser.add_argument("--all", action="store_true")
     args = parser.parse_args(argv)
     clips = [Path(args.data) / c for c in CLIPS + (MORE if args.all else ())]
