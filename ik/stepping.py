@@ -38,7 +38,7 @@ __all__ = ["SteppingTracker", "SteppingWeights", "bent_knee_limits", "sole_place
 
 
 #: Weight of a swinging sole's rows when they cannot all be met (per squared m/s or rad/s).
-SWING_WEIGHT = 10.0
+SWING_WEIGHT = 3.0
 #: How far (rad) the knees stay from straight.
 KNEE_BEND = 0.1
 #: A standing sole missing its placement by more than this (m, rad) after a frame's corrections

@@ -5,7 +5,8 @@ footstep: a flat sole placement on z = 0, (x, y) m and yaw rad in the robot's wo
 placed from the person's step relative to a reference footprint, the other foot's when it is on
 the ground at touch-down (walking), else the same foot's previous one (hops), expressed in that
 footprint's frame: forward and turning as the person, scaled by the robot/person leg-length ratio
-s; sideways the robot's own stance width plus s times the person's deviation from theirs. Then the
+s; sideways the robot's own stance width plus s times the person's deviation from their usual
+walking width (:func:`_walking_width`). Then the
 step is kept within the leg's reach (the largest distance between the two soles), at least a
 minimum lateral separation from the other sole and clear of its rectangle (separating-axis test).
 Timing is the person's.
@@ -180,7 +181,7 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
     robot_prints: dict[int, tuple[np.ndarray, float]] = {0: (standing_soles[0, :2], float(standing_yaws[0])),
                                                         1: (standing_soles[1, :2], float(standing_yaws[1]))}
     person_prints = dict(person0)
-    width_p = _lateral(person0[0], person0[1])            # the left foot's distance left of the right
+    width_p = _walking_width(prints, phases, _lateral(person0[0], person0[1]))
     width_r = _lateral(robot_prints[0], robot_prints[1])
     align = _alignment(person0, robot_prints, scale)
     rows, local, adjusted, started = [], [], 0, set()
@@ -232,6 +233,23 @@ def _person_start(prints, heel, toe, valid, captured_from: int = 0) -> dict[int,
             start[side] = (0.5 * (heel[0, side, :2] + toe[0, side, :2]) if valid[0, side].all()
                            else heel[0, side, :2], 0.0)
     return start
+
+
+def _walking_width(prints: list[tuple], phases: ContactPhases, standing: float) -> float:
+    """The person's usual lateral distance between the feet at touch-down (m): the median, over the
+    footprints placed while the other foot stands, of the distance from the other foot's latest
+    footprint in its frame (left of the right foot positive); ``standing`` without such steps. People
+    walk narrower than they stand: the robot walks at its own standing width when the person walks at
+    this one."""
+    latest: dict[int, tuple[np.ndarray, float]] = {}
+    widths = []
+    for side, first, _, xy, yaw in prints:
+        other = 1 - side
+        if other in latest and _stance_at(phases, other, first):
+            lateral = _lateral((xy, yaw), latest[other])
+            widths.append(lateral if side == 0 else -lateral)
+        latest[side] = (xy, yaw)
+    return float(np.median(widths)) if widths else standing
 
 
 def _lateral(a: tuple[np.ndarray, float], b: tuple[np.ndarray, float]) -> float:
@@ -366,7 +384,7 @@ def sole_paths(footsteps: np.ndarray, n: int, standing_soles: np.ndarray, standi
                 positions[k, side, 2] = clearance * bump + w * scale * np.maximum(rise, 0.0)
                 yaws[k, side] = yaw + blend * float(_wrap(new_yaw - yaw))
                 contacts[lift + 1:first, side] = False
-                fade[k, side] = 1.0 - blend
+                fade[k[:-1], side] = 1.0 - blend[:-1]           # the landing frame is the new stance's
             positions[first:, side, :2], positions[first:, side, 2] = new_xy, 0.0
             yaws[first:, side] = new_yaw
             xy, yaw, lift, p_yaw = new_xy, new_yaw, last, q_yaw

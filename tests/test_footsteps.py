@@ -39,8 +39,8 @@ def walk(n_steps: int = 6, step: float = 0.3, width: float = 0.2, cross: float =
         heel[lift + 1:land, side, 2] = 0.1 * np.sin(np.pi * t[lift + 1:land])
         stance[lift + 1:land, side] = False
         pos[side] = end
-    crossed = cross * (np.arange(n) > 20)
-    heel[:, 0, 1], heel[:, 1, 1] = width / 2 - crossed, -width / 2 + crossed
+    crossed = cross * ((np.arange(n) > 40) & (np.arange(n) < 70))       # one left step crosses over
+    heel[:, 0, 1], heel[:, 1, 1] = width / 2 - crossed, -width / 2
     for side in (0, 1):                       # keep each foot where it landed after its last swing
         last = np.flatnonzero(~stance[:, side])
         if len(last):

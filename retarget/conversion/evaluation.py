@@ -98,7 +98,7 @@ class TrajectoryEvaluation:
             robot, fps, n, n_lead, n_clip, sink)
         self.contacts = np.ones((n, len(robot.sole_frame_ids)), dtype=bool) if contacts is None else contacts
         self.human_contacts = human_contacts
-        # per chunk: sole origins (M, S, 3), lowest sole corner z (M, S), base xy (M, 2) (world, m)
+        # per chunk: sole corners (M, S, 4, 3), base xy (M, 2) (world, m)
         self.sole_track: list[tuple[np.ndarray, ...]] | None = [] if track_soles else None
         self.corners = [robot.profile.soles[side].corners() for side in robot.sole_frame_ids]
         self.landmarks, self.errors = landmarks, errors
@@ -155,10 +155,10 @@ class TrajectoryEvaluation:
             self.sink.append("human_contacts", self.human_contacts[a:b])
         points, rotations, positions = landmarks_and_soles(robot.model, inner, self.landmark_ids, self.soles)
         if self.sole_track is not None:
-            # z of every corner: origin z + (R c)_z, the lowest per sole and frame
-            lowest = np.stack([np.min(positions[i, :, None, 2] + rotations[i, :, 2, :] @ c.T, axis=1)
-                               for i, c in enumerate(self.corners)], axis=1)
-            self.sole_track.append((np.swapaxes(positions, 0, 1), lowest, inner[:, :2].copy()))
+            # every corner in the world: R c + origin, (M, S, 4, 3)
+            corners = np.stack([np.einsum("mij,kj->mki", rotations[i], c) + positions[i][:, None]
+                                for i, c in enumerate(self.corners)], axis=1)
+            self.sole_track.append((corners, inner[:, :2].copy()))
         c_lo, c_hi = max(a, self.n_lead), min(b, self.n_lead + self.n_clip)
         errors = None
         if c_hi > c_lo:

@@ -242,9 +242,9 @@ def plan_figures(plan: SteppingPlan, evaluation, stats: ClipStatistics, fps: flo
     """The stepping figures (:func:`retarget.conversion.stepping_figures.stepping_figures`) of a
     conversion from its plan and the soles and base its evaluation tracked
     (:attr:`retarget.conversion.evaluation.TrajectoryEvaluation.sole_track`)."""
-    positions, lowest, base = (np.concatenate([t[i] for t in evaluation.sole_track]) for i in range(3))
+    corners, base = (np.concatenate([t[i] for t in evaluation.sole_track]) for i in range(2))
     person = plan.scale * path_length(stats.tracks.pelvis[:, :2], fps)
-    figures = stepping_figures(positions, lowest, evaluation.contacts, plan.human_contacts, base, person, fps,
+    figures = stepping_figures(corners, evaluation.contacts, plan.human_contacts, base, person, fps,
                                slice(n_lead, n_lead + n_clip))
     figures["footsteps_adjusted"] = plan.plan.adjusted
     figures["footsteps_shifted_at_landing"] = 0 if stepper is None else stepper.shifted

@@ -8,10 +8,10 @@ differences are forward differences between consecutive frames):
   :data:`GROUND_TOLERANCE` of z = 0 and it moved less than :data:`SKATE_SPEED` horizontally since
   the previous frame;
 - *steps per foot*: the runs of stance that begin after a swing, on the captured frames (the
-  person's from their contact phases; the robot's from its soles on the ground: a landing in the
-  held end, below a foot the person still had in the air, is not counted);
-- *stance slip*: per planned stance, the largest distance (3-D) of the sole origin from where it was
-  at the stance's first frame; the figure is the largest over the stances;
+  person's from their contact phases; the robot's from its stance flags, the sole fixed on the floor:
+  a landing in the held end, below a foot the person still had in the air, is not counted);
+- *stance slip*: per stance, the largest distance (3-D) of a sole corner from where it was at the
+  stance's first frame (a turn on the spot counts); the figure is the largest over the stances;
 - *penetration*: the lowest sole corner over the trajectory (negative: below the floor);
 - *contact F1*: the robot's soles on the ground against the person's stance, over the clip's frames
   of both feet (2 x frames samples);
@@ -54,45 +54,46 @@ def path_length(xy: np.ndarray, fps: float) -> float:
     return float(np.sum(np.linalg.norm(np.diff(xy[idx], axis=0), axis=1)))
 
 
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) inclusive of each run of True in a (N,) bool array."""
+    f = np.concatenate([[False], np.asarray(flags, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(f.astype(int)))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
 def _f1(predicted: np.ndarray, truth: np.ndarray) -> float:
     tp = float(np.sum(predicted & truth))
     fp, fn = float(np.sum(predicted & ~truth)), float(np.sum(~predicted & truth))
     return 1.0 if tp + fp + fn == 0 else 2 * tp / (2 * tp + fp + fn)
 
 
-def stepping_figures(sole_positions: np.ndarray, lowest_corner: np.ndarray, planned: np.ndarray,
-                     human: np.ndarray, base_xy: np.ndarray, person_travel: float, fps: float,
-                     clip: slice) -> dict[str, Any]:
+def stepping_figures(sole_corners: np.ndarray, planned: np.ndarray, human: np.ndarray, base_xy: np.ndarray,
+                     person_travel: float, fps: float, clip: slice) -> dict[str, Any]:
     """The figures of the module docstring.
 
     Args:
-        sole_positions: (N, 2, 3) sole origins (left, right), world, m. lowest_corner: (N, 2) z of
-            each sole's lowest corner, m. planned: (N, 2) bool, the plan's stance. human: (N, 2)
-            bool, the person's stance (on the output timeline). base_xy: (N, 2) m.
-        person_travel: the person's pelvis path length times the leg scale, m. fps: Hz.
-        clip: the captured frames of the timeline (F1 and the person's steps are counted on them).
+        sole_corners: (N, 2, 4, 3) the corners of each sole's rectangle (left, right), world, m.
+        planned: (N, 2) bool, the robot's stance (the soles held fixed: the trajectory's
+            ``contacts``). human: (N, 2) bool, the person's stance (on the output timeline).
+        base_xy: (N, 2) m. person_travel: the person's pelvis path length times the leg scale, m.
+        fps: Hz. clip: the captured frames of the timeline (F1 and steps are counted on them).
     """
-    moved = np.zeros(sole_positions.shape[:2])
-    moved[1:] = np.linalg.norm(np.diff(sole_positions[:, :, :2], axis=0), axis=2)
+    centre = sole_corners.mean(axis=2)                     # (N, 2, 3)
+    lowest_corner = sole_corners[..., 2].min(axis=2)       # (N, 2)
+    moved = np.zeros(centre.shape[:2])
+    moved[1:] = np.linalg.norm(np.diff(centre[:, :, :2], axis=0), axis=2)
     near = lowest_corner <= GROUND_TOLERANCE
     on_ground = near & (moved < SKATE_SPEED)
     slip = 0.0
     for side in (0, 1):
-        run_start = None
-        for k in range(len(planned)):
-            if planned[k, side] and run_start is None:
-                run_start = k
-            elif not planned[k, side]:
-                run_start = None
-            if run_start is not None:
-                away = sole_positions[k, side] - sole_positions[run_start, side]
-                slip = max(slip, float(np.linalg.norm(away)))
+        for first, last in _runs(planned[:, side]):
+            away = np.linalg.norm(sole_corners[first:last + 1, side] - sole_corners[first, side], axis=-1)
+            slip = max(slip, float(away.max()))
     robot_travel = path_length(base_xy, fps)
     within = slice(max(clip.start - 1, 0), clip.stop)    # landings on the captured frames
     return {
         "steps_person": {"left": steps(human[clip, 0]), "right": steps(human[clip, 1])},
-        "steps_robot": {"left": steps(on_ground[within, 0]), "right": steps(on_ground[within, 1])},
-        "footsteps_planned": {"left": steps(planned[within, 0]), "right": steps(planned[within, 1])},
+        "steps_robot": {"left": steps(planned[within, 0]), "right": steps(planned[within, 1])},
         "base_travel_m": robot_travel, "person_travel_scaled_m": person_travel,
         "base_travel_ratio": robot_travel / person_travel if person_travel > 1e-6 else None,
         "stance_slip_mm": 1e3 * slip,
