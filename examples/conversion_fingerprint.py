@@ -9,8 +9,9 @@ balance (``stabilise=False``, the kinematic result), in memory
 (``load_motion`` + ``convert``) and, for BVH, file to file (``convert_file``: the streamed
 path), one NPZ per case. ``compare`` checks that every array of every NPZ is equal (bit for bit;
 ``--atol`` to allow rounding) and that the metadata is equal apart from timings and the version
-(``--meta-rtol`` to allow rounding in its numbers); exit code 1 on any difference, with the first
-ones named.
+(``--meta-rtol`` to allow rounding in its numbers; ``--added``: arrays and keys only the second set
+has, a change that adds figures, are allowed); exit code 1 on any difference, with the first ones
+named.
 """
 
 from __future__ import annotations
@@ -73,27 +74,29 @@ def _strip_timings(value):
     return value
 
 
-def _close(x, y, rtol: float) -> bool:
-    """Equal JSON values, numbers to ``rtol`` relative (NaN equal to NaN)."""
+def _close(x, y, rtol: float, added: bool = False) -> bool:
+    """Equal JSON values, numbers to ``rtol`` relative (NaN equal to NaN); with ``added``, keys only
+    ``y`` has are allowed (a change that adds figures)."""
     if isinstance(x, dict) and isinstance(y, dict):
-        return x.keys() == y.keys() and all(_close(x[k], y[k], rtol) for k in x)
+        keys = x.keys() <= y.keys() if added else x.keys() == y.keys()
+        return keys and all(_close(x[k], y[k], rtol, added) for k in x)
     if isinstance(x, list) and isinstance(y, list):
-        return len(x) == len(y) and all(_close(a, b, rtol) for a, b in zip(x, y, strict=True))
+        return len(x) == len(y) and all(_close(a, b, rtol, added) for a, b in zip(x, y, strict=True))
     if isinstance(x, float) and isinstance(y, float):
         return (x != x and y != y) or abs(x - y) <= rtol * max(abs(x), abs(y))
     return x == y
 
 
-def _differences(a: Path, b: Path, atol: float, rtol: float) -> list[str]:
+def _differences(a: Path, b: Path, atol: float, rtol: float, added: bool = False) -> list[str]:
     found = []
     with np.load(a) as za, np.load(b) as zb:
-        if sorted(za.files) != sorted(zb.files):
+        if not (set(za.files) <= set(zb.files) if added else sorted(za.files) == sorted(zb.files)):
             return [f"{a.name}: arrays {sorted(za.files)} != {sorted(zb.files)}"]
         for key in za.files:
             x, y = za[key], zb[key]
             if key == "metadata":
                 mx, my = _strip_timings(json.loads(str(x))), _strip_timings(json.loads(str(y)))
-                if not _close(mx, my, rtol):
+                if not _close(mx, my, rtol, added):
                     found.append(f"{a.name}: metadata differs: {_first_difference(mx, my)}")
             elif x.shape != y.shape or x.dtype != y.dtype:
                 found.append(f"{a.name}: {key} {x.shape} {x.dtype} != {y.shape} {y.dtype}")
@@ -125,6 +128,8 @@ def main(argv: list[str]) -> int:
     compare.add_argument("after")
     compare.add_argument("--atol", type=float, default=0.0)
     compare.add_argument("--meta-rtol", type=float, default=0.0)
+    compare.add_argument("--added", action="store_true",
+                         help="arrays and metadata keys only AFTER has are not differences")
     args = parser.parse_args(argv)
     if args.command == "write":
         out = Path(args.out)
@@ -141,7 +146,7 @@ def main(argv: list[str]) -> int:
     problems = [f"only in one set: {m}" for m in missing]
     for name in names:
         if (after / name).exists():
-            problems += _differences(before / name, after / name, args.atol, args.meta_rtol)
+            problems += _differences(before / name, after / name, args.atol, args.meta_rtol, args.added)
     for line in problems[:40]:
         print(line)
     print(f"{len(names)} cases compared: {len(problems)} differences")
