@@ -76,12 +76,7 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     n_clip = source.n_frames - drop
     n_lead, n_out = int(round(opts.lead_in * fps)), int(round(opts.lead_out * fps))
     n_total = n_lead + n_clip + n_out
-    stepping = not opts.stabilise and opts.stepping == "auto" and stats.feet.stepping
-    plan = (plan_stepping(robot, stats, robot.leg_length() / stats.leg_length, fps, n_lead, n_clip, n_out)
-            if stepping else None)
-    mapper = TargetMapper(robot, source, ref, stats, imitate_legs=plan is not None)
-    if stepping and plan is None:
-        mapper.warnings.insert(0, NO_CONTACT_MESSAGE)
+    mapper, plan = _mapper_and_plan(robot, source, ref, stats, opts, (n_lead, n_clip, n_out))
     buffer = ClipBuffer()
     fill = _filler(source, mapper, buffer, drop, n_clip, clock)
     fill(1)
@@ -91,10 +86,7 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, opts.velocity_factor,
                                     opts.limit_margin)
     limiter = Limiter(np.clip(standing, limits.lower, limits.upper), fps, limits, opts.limit_zone)
-    lead_rot = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([standing_base_rotation(robot),
-                                                                buffer.get("base_rotation", 0, 1)[0]])))(
-        smoothstep(n_lead)).as_matrix()
-    lead_pos = np.tile(robot.q_standing[:3], (n_lead, 1))
+    lead_rot, lead_pos = _lead_in(robot, buffer.get("base_rotation", 0, 1)[0], n_lead)
     errors = SpooledFidelityErrors() if spool else FidelityErrors()
     sink = make_sink(n_total)
     balancer = ChunkedBalance(robot, fps, opts, progress, n_total)
@@ -144,6 +136,29 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     result = sink.finish(ev.polygon, metadata, None if plan is None else stepper.footsteps)
     clock["write"] = time.perf_counter() - mark
     return result, summary
+
+
+def _mapper_and_plan(robot: Robot, source: MotionSource, ref: int, stats, opts: ConvertOptions,
+                     frames: tuple[int, int, int]) -> tuple[TargetMapper, Any]:
+    """The target mapper and, for a stepping clip converted without balance, the stepping plan
+    (:func:`retarget.conversion.kinematic_stepping.plan_stepping`; None otherwise, or when the person's
+    feet never rest on the ground: then the legs are held and the summary says why).
+    ``frames``: lead-in, clip and held-end frames."""
+    stepping = not opts.stabilise and opts.stepping == "auto" and stats.feet.stepping
+    plan = (plan_stepping(robot, stats, robot.leg_length() / stats.leg_length, source.fps, *frames)
+            if stepping else None)
+    mapper = TargetMapper(robot, source, ref, stats, imitate_legs=plan is not None)
+    if stepping and plan is None:
+        mapper.warnings.insert(0, NO_CONTACT_MESSAGE)
+    return mapper, plan
+
+
+def _lead_in(robot: Robot, first_rotation: np.ndarray, n_lead: int) -> tuple[np.ndarray, np.ndarray]:
+    """The lead-in's base orientations (n_lead, 3, 3) (slerp from standing to the clip's first, a
+    quintic in time) and base positions (n_lead, 3) (standing)."""
+    rotations = Rotation.from_matrix(np.stack([standing_base_rotation(robot), first_rotation]))
+    return (Slerp([0.0, 1.0], rotations)(smoothstep(n_lead)).as_matrix(),
+            np.tile(robot.q_standing[:3], (n_lead, 1)))
 
 
 def _summary(ev: TrajectoryEvaluation, balancer: ChunkedBalance, limiter: Limiter, mapper: TargetMapper,
