@@ -3,7 +3,8 @@
 
 The support polygon (:mod:`stabiliser.support`), the zero-moment point and the ground wrench
 (:mod:`stabiliser.zmp`), the contact wrench cone of two soles (:mod:`stabiliser.wrench_cone`), the
-LIPM stabiliser (:mod:`stabiliser.lipm`) and the toolkit's base errors (:mod:`stabiliser.errors`).
+LIPM stabiliser (:mod:`stabiliser.lipm`), the CoM plan over a contact schedule by ZMP preview control
+(:mod:`stabiliser.zmp_preview`) and the toolkit's base errors (:mod:`stabiliser.errors`).
 """
 
 from stabiliser.errors import OptionError, RetargetError
@@ -21,6 +22,7 @@ from stabiliser.zmp import (
     multibody_zmp,
     zmp_from_wrench,
 )
+from stabiliser.zmp_preview import PreviewGains, PreviewResult, preview_com, preview_gains, zmp_reference
 
 __all__ = [
     "GRAVITY",
@@ -29,6 +31,8 @@ __all__ = [
     "LipmGains",
     "LipmStep",
     "OptionError",
+    "PreviewGains",
+    "PreviewResult",
     "RetargetError",
     "cone_faces",
     "contact_wrench",
@@ -42,8 +46,11 @@ __all__ = [
     "multibody_zmp",
     "normalised_violation",
     "polygon_centre",
+    "preview_com",
+    "preview_gains",
     "signed_distance",
     "sole_generators",
     "support_polygon",
     "zmp_from_wrench",
+    "zmp_reference",
 ]
