@@ -104,18 +104,37 @@ class ContactWrenchSplitter:
         tau_j = tau[self.idx_v]
         hess = joints.T @ (self.scale[:, None] * joints) + WRENCH_REGULARISATION * np.eye(jac.shape[1])
         grad = -joints.T @ (self.scale * tau_j)
-        w, level = _equality_optimum(hess, grad, base, tau[:6], rows[0]), 2
-        for cone_rows in (rows if w is None else ()):
-            w = self._solve(hess, grad, base, tau[:6], cone_rows)
-            if w is not None:
-                break
-            level -= 1
+        if len(sel) == 1:
+            # one sole on the ground: the base rows fix its wrench (no split to choose); only
+            # whether it lies in the cone, with or without the margin, is left to find
+            w, level = self._single(base, tau[:6], rows)
+        else:
+            w, level = _equality_optimum(hess, grad, base, tau[:6], rows[0]), 2
+            for cone_rows in (rows if w is None else ()):
+                w = self._solve(hess, grad, base, tau[:6], cone_rows)
+                if w is not None:
+                    break
+                level -= 1
         if w is None:
             level = 0
             w = self._closest(hess, grad, base, tau[:6], rows[1])
         wrenches = np.zeros((s, 6))
         wrenches[sel] = w.reshape(-1, 6)
         return ContactSplit(wrenches, tau_j - joints @ w, level, tau[:6] - base @ w)
+
+    @staticmethod
+    def _single(base: np.ndarray, target: np.ndarray, rows: tuple[np.ndarray, np.ndarray]):
+        """The one sole's wrench (6,) that produces the base rows, and its level (2 inside the cone
+        with the margin, 1 without it); (None, 0) when it lies outside both (or the rows are singular)."""
+        try:
+            w = np.linalg.solve(base, target)
+        except np.linalg.LinAlgError:
+            return None, 0
+        scale = max(float(np.abs(target).max()), 1.0)
+        for level, cone_rows in ((2, rows[0]), (1, rows[1])):
+            if np.max(cone_rows @ w) <= 1e-6 * scale:
+                return w, level
+        return None, 0
 
     def _rows_for(self, sel: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """The cone rows (with, without the margin) of the soles ``sel``."""
