@@ -81,6 +81,7 @@ class ContactWrenchSplitter:
         self.frames, self.cones, self.loose = list(sole_frames), cones, loose
         self.idx_v = np.asarray(idx_v)
         self.rows = (_block_rows(cones), _block_rows(loose))   # the cones' rows, with and without margin
+        self._subset_rows: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}   # fewer soles
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.scale = 1.0 / self.torque_limit**2
 
@@ -140,7 +141,10 @@ class ContactWrenchSplitter:
         """The cone rows (with, without the margin) of the soles ``sel``."""
         if sel == tuple(range(len(self.frames))):
             return self.rows
-        return (_block_rows([self.cones[i] for i in sel]), _block_rows([self.loose[i] for i in sel]))
+        if sel not in self._subset_rows:
+            self._subset_rows[sel] = (_block_rows([self.cones[i] for i in sel]),
+                                      _block_rows([self.loose[i] for i in sel]))
+        return self._subset_rows[sel]
 
     def _solve(self, hess, grad, base, target, c: np.ndarray) -> np.ndarray | None:
         """The least-torque split inside the cones of rows ``c`` (None when they cannot supply the

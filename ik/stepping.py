@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ik.balance_parameters import contact_free_joints
 from ik.limits import Bounds, Constraint, JointVelocityLimit
 from ik.robot import Robot
 from ik.solvers import QPSolver
@@ -98,7 +99,10 @@ class SteppingTracker:
                                         self.model.nv)
         self.frames = list(robot.sole_frame_ids.values())
         self.corners = [robot.profile.soles[side].corners() for side in robot.sole_frame_ids]
-        legs = _leg_velocity_indices(self.model, self.frames) if leg_joints is None else leg_joints
+        if leg_joints is None:
+            legs = np.setdiff1d(np.arange(robot.n_joints), contact_free_joints(robot))
+            leg_joints = robot.idx_v[legs]
+        legs = leg_joints
         w = np.full(self.model.nv, self.weights.joints)
         w[:3], w[3:6] = self.weights.base_position, self.weights.base_orientation
         w[np.asarray(legs, dtype=int)] = self.weights.legs
@@ -257,15 +261,3 @@ def _capped(b: np.ndarray, scale: float) -> np.ndarray:
             if norm > cap * scale:
                 out[part] *= cap * scale / norm
     return out
-
-
-def _leg_velocity_indices(model: pin.Model, sole_frames: list[int]) -> np.ndarray:
-    """Velocity indices of the joints between the base and any sole frame (the legs)."""
-    out: set[int] = set()
-    for f in sole_frames:
-        j = model.frames[f].parentJoint
-        while j > 1:                                   # joint 1 is the free flyer
-            joint = model.joints[j]
-            out.update(range(joint.idx_v, joint.idx_v + joint.nv))
-            j = model.parents[j]
-    return np.array(sorted(out), dtype=int)
