@@ -39,6 +39,8 @@ class BalancedMotion:
         com: (N, 3) m; zmp_reference: (N, 2) m; support_polygon: (K, 2) m; centre: (2,) m (world).
         relaxed_frames: frames at which the QP had to relax the CoM task (or more).
         margin_shortfalls: frames whose ZMP the sequential QP could not bring inside the margin.
+        loaded_frames: frames whose QP bounded the torques of the joints the contacts load (their
+            realised torques exceeded the bounds without those rows, :mod:`ik.contact_torque_limit`).
     """
 
     configurations: np.ndarray
@@ -49,6 +51,7 @@ class BalancedMotion:
     centre: np.ndarray
     relaxed_frames: int = 0
     margin_shortfalls: int = 0
+    loaded_frames: int = 0
 
 
 def make_engine(model: pin.Model, params: BalanceParameters, q_start: np.ndarray,
@@ -142,6 +145,10 @@ class BalanceTracker:
     def margin_shortfalls(self) -> int:
         return self._engine.margin_shortfalls
 
+    @property
+    def loaded_frames(self) -> int:
+        return self._engine.loaded_frames
+
     def step(self, joint_target: np.ndarray, joint_velocity: np.ndarray,
              base_orientation: np.ndarray | None = None) -> np.ndarray:
         """One frame: imitate ``joint_target`` (J,) (posture at the current frame) with feedforward
@@ -192,4 +199,5 @@ def track(robot: Robot, joint_targets: np.ndarray, joint_velocities: np.ndarray,
     frames = tracker.run(joint_targets, joint_velocities, base_orientations, progress)
     v_all, _ = finite_difference_motion(robot.model, frames.configurations, fps)
     return BalancedMotion(frames.configurations, v_all, frames.com, frames.zmp_reference, tracker.polygon,
-                          tracker.centre, tracker.relaxed_frames, tracker.margin_shortfalls)
+                          tracker.centre, tracker.relaxed_frames, tracker.margin_shortfalls,
+                          tracker.loaded_frames)

@@ -19,13 +19,14 @@ import numpy as np
 import pinocchio as pin
 
 from ik.balance_options import BalanceOptions
-from ik.contact_wrenches import DEFAULT_COP_MARGIN
+from ik.contact_wrenches import DEFAULT_COP_MARGIN, WRENCH_REGULARISATION, block_rows, splitter_for
 from ik.joint_friction import FRICTION_SPEED, joint_friction
 from ik.robot import Robot
 from ik.solvers import PseudoInverseSolver, QPSolver, make_solver
 from ik.tasks import Configuration
 from ik.torque_limits import torque_limits
 from stabiliser.errors import OptionError
+from stabiliser.sole_contact import SoleCone
 from stabiliser.support import halfplanes, polygon_centre, support_polygon
 from stabiliser.wrench_cone import feet_wrench_cone
 from stabiliser.zmp import friction_rows
@@ -55,6 +56,17 @@ class BalanceParameters:
             friction (N m) (:mod:`ik.joint_friction`; 0 on the base): the motor torques the torque
             rows bound are the rigid-body torques plus ``d v + f tanh(v / friction_speed)``.
         friction_speed: rad/s over which the dry friction's sign is smoothed.
+        contact_joints: (C,) int32 velocity indices of the joints on the chains to the soles whose
+            torque the QP bounds with the soles' wrenches as variables (:mod:`ik.contact_torque_limit`;
+            C = 0: none); contact_torque_limits: (C,) their bounds, N m.
+        sole_cone_rows: (M, 12) the two soles' block contact wrench cones the QP keeps each sole's
+            wrench in (sole frames; the CoP margin plus the step's tolerance).
+        split_rows, split_loose: (M', 12) the cones of the split that judges a step (the trajectory
+            file's, :mod:`ik.contact_wrenches`), with and without the CoP margin.
+        split_scale: (J,) 1 / tau_max^2 of the actuated joints (the split's objective), 1/(N m)^2.
+        split_regularisation: the split's weight on the wrenches.
+        internal_wrench_scale: N (N m) per unit of the QP's internal-wrench variables (the robot's
+            weight); internal_wrench_weight: their weight in the QP's objective.
         zmp_margin: ZMP distance kept inside the polygon, m (0: no ZMP constraint).
         zmp_iterations: at most this many sequential-QP linearisations per frame.
         use_qp: the QP solver (False: the damped pseudo-inverse).
@@ -92,6 +104,15 @@ class BalanceParameters:
     joint_damping: np.ndarray
     joint_friction: np.ndarray
     friction_speed: float
+    contact_joints: np.ndarray
+    contact_torque_limits: np.ndarray
+    sole_cone_rows: np.ndarray
+    split_rows: np.ndarray
+    split_loose: np.ndarray
+    split_scale: np.ndarray
+    split_regularisation: float
+    internal_wrench_scale: float
+    internal_wrench_weight: float
     zmp_margin: float
     zmp_iterations: int
     use_qp: bool
@@ -110,6 +131,11 @@ class BalanceParameters:
 
 #: Extra shrink (m) of the soles in the QP's contact wrench cone, for the step's acceptance tolerance.
 COP_TOLERANCE = 0.002
+
+#: Weight of the balance QP's internal-wrench variables (units of the robot's weight) against the
+#: imitation's (rad/s)^2: small, so the legs' torque rows choose the split, large enough to keep the
+#: QP well conditioned.
+INTERNAL_WRENCH_WEIGHT = 1e-1
 
 #: the field names, in order: the compiled struct exposes exactly these
 FIELD_NAMES = tuple(f.name for f in fields(BalanceParameters))
@@ -150,6 +176,7 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
     if twist is not None and friction is not None and opts.friction_model == "feet":
         twist = np.vstack([friction, twist])       # the small twist lever on top of the soles' cone
     torque_joints, torque_bounds = _torque_bounds(robot, opts)
+    contact = _contact_torque_bounds(robot, opts)
     damping, dry_friction = joint_friction(model)
     lipm = opts.lipm
     return BalanceParameters(
@@ -170,6 +197,7 @@ def balance_parameters(robot: Robot, fps: float, start: Configuration, polygon: 
         twist_rows=np.zeros((0, 6)) if twist is None else np.asarray(twist, dtype=float),
         torque_joints=torque_joints, torque_limits=torque_bounds,
         joint_damping=damping, joint_friction=dry_friction, friction_speed=float(FRICTION_SPEED),
+        **contact,
         zmp_margin=float(opts.zmp_margin), zmp_iterations=int(opts.zmp_iterations),
         use_qp=opts.solver == "qp", sole_projection=bool(opts.sole_projection),
         centre=np.asarray(centre, dtype=float), gamma=float(lipm.gamma), k_xi=float(lipm.k_xi),
@@ -253,6 +281,31 @@ def _torque_bounds(robot: Robot, opts: BalanceOptions) -> tuple[np.ndarray, np.n
     joints = contact_free_joints(robot)
     limits = torque_limits(robot)[joints] * opts.torque_margin
     return robot.idx_v[joints].astype(np.int32), limits.astype(float)
+
+
+def _contact_torque_bounds(robot: Robot, opts: BalanceOptions) -> dict[str, np.ndarray | float]:
+    """The fields of the loaded joints' torque rows (:mod:`ik.contact_torque_limit`): the joints on
+    the chains to the soles with their limits x margin, the soles' cones (CoP margin plus
+    :data:`COP_TOLERANCE`) and the judging split's; none without torque limits or without the
+    per-sole friction model."""
+    splitter = splitter_for(robot)          # the split the trajectory file reports
+    free = set(contact_free_joints(robot).tolist())
+    loaded = np.array([i for i in range(robot.n_joints) if i not in free and robot.idx_v[i] >= 6], dtype=int)
+    on = opts.torque_limits and opts.friction_model == "feet" and opts.friction > 0 and len(loaded) > 0
+    margin = cop_margin(robot, opts) + COP_TOLERANCE
+    soles = [robot.profile.soles[side] for side in robot.sole_frame_ids]
+    cones = [SoleCone.of_rectangle(s.x, s.y, opts.friction, margin) for s in soles] if on else []
+    limits = torque_limits(robot)
+    return {
+        "contact_joints": robot.idx_v[loaded].astype(np.int32) if on else np.zeros(0, dtype=np.int32),
+        "contact_torque_limits": (limits[loaded] * opts.torque_margin).astype(float) if on else np.zeros(0),
+        "sole_cone_rows": block_rows(cones) if on else np.zeros((0, 12)),
+        "split_rows": splitter.rows[0], "split_loose": splitter.rows[1],
+        "split_scale": np.asarray(splitter.scale, dtype=float),
+        "split_regularisation": float(WRENCH_REGULARISATION),
+        "internal_wrench_scale": float(pin.computeTotalMass(robot.model) * 9.81),
+        "internal_wrench_weight": INTERNAL_WRENCH_WEIGHT,
+    }
 
 
 def _imitation_weights(robot: Robot, nv: int, base_weight: float) -> np.ndarray:

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from ik.balance_parameters import BalanceParameters
+from ik.contact_torque_limit import ContactTorqueLimit, SoleJacobians
 from ik.dynamics import finite_difference_motion
 from ik.joint_friction import friction_torque
 from ik.limits import Bounds, Constraint, FrictionLimit, JointVelocityLimit, TorqueLimit, ZmpLimit
@@ -94,13 +95,15 @@ class StepCandidate:
 @dataclass(frozen=True)
 class Probe:
     """The equality-constrained step of a frame (computed once per frame): the solver's result, the
-    configuration (nq,) it reaches, its realised ground wrench (6,) [f, n] (world origin, N, N m) and
-    inverse dynamics (nv,) (base wrench, then joint torques N m)."""
+    configuration (nq,) it reaches, its realised ground wrench (6,) [f, n] (world origin, N, N m),
+    motor torques (nv,) (the inverse dynamics plus the joints' friction) and inverse dynamics (nv,)
+    (base wrench, then joint torques N m)."""
 
     result: SolverResult
     q: np.ndarray
     wrench: np.ndarray
     torques: np.ndarray
+    rigid: np.ndarray
 
 
 class PythonBalanceStep:
@@ -139,11 +142,22 @@ class PythonBalanceStep:
         self.torque_limit = (TorqueLimit(joints, params.torque_limits, params.joint_damping[joints],
                                          params.joint_friction[joints], params.friction_speed)
                              if len(joints) else None)
+        self.contact_limit = (ContactTorqueLimit(
+            params.contact_joints, params.contact_torque_limits, params.joint_damping[params.contact_joints],
+            params.joint_friction[params.contact_joints], params.friction_speed, params.sole_cone_rows,
+            params.split_rows, params.split_loose, params.idx_v, params.split_scale,
+            params.split_regularisation, params.sole_frames, params.internal_wrench_scale)
+            if len(params.contact_joints) else None)
+        self._soles: SoleJacobians | None = None     # the frame's sole Jacobians (contact_limit)
+        self._frame_q = self.config.q.copy()          # the configuration the frame starts from
+        self._jac_data = model.createData()
         self._dyn = model.createData()
         self._history = [q0.copy()]          # the last three configurations
         self._com_history = [self.config.com.copy()]
         self.relaxed_frames = 0          # frames at which the QP relaxed the primary task (or more)
         self.margin_shortfalls = 0       # frames whose ZMP margin the sequential QP could not reach
+        self.loaded_frames = 0           # frames whose QP carried the loaded joints' torque rows
+        self._loaded_used = False
 
     @property
     def q(self) -> np.ndarray:
@@ -178,7 +192,9 @@ class PythonBalanceStep:
         v_sec = self._imitation_velocity(joint_target, joint_velocity, base_orientation)
         bounds = self.joint_limit.compute_bounds(config.q, fps)
         v_prev = pin.difference(model, hist[-2], hist[-1]) * fps if len(hist) > 1 else np.zeros(model.nv)
+        self._soles, self._loaded_used = None, False
         best = self._best_step(a, b, v_sec, bounds, v_prev)
+        self.loaded_frames += int(self._loaded_used)
         if p.use_qp and p.zmp_margin > 0 and best.zmp_margin < p.zmp_margin - TOLERANCE:
             self.margin_shortfalls += 1
         self.relaxed_frames += int(best.result.relaxed)
@@ -244,6 +260,7 @@ class PythonBalanceStep:
         p = self.params
         use_zmp = p.use_qp and p.zmp_margin > 0
         q_now = self.config.q.copy()
+        self._frame_q = q_now
         variants = ([(self.twist_limit, False), (self.friction_limit, True)]
                     if use_zmp and self.twist_limit is not None else [(self.friction_limit, True)])
         probe = self._probe(a, b, v_sec, bounds, q_now, v_prev) if use_zmp else None
@@ -270,48 +287,46 @@ class PythonBalanceStep:
         """The step with the given friction limit: the probe, else the sequential QP, else
         (``may_coast``) coasting."""
         p = self.params
+        loaded = False       # the loaded joints' torque rows are needed (their realised torques exceed)
         if use_zmp and probe is not None:
-            margin, excess = self._margins(probe.wrench, probe.torques, friction)
+            margin, excess, loaded_excess = self._margins(probe.wrench, probe.torques, probe.rigid, friction)
             if margin >= p.zmp_margin - TOLERANCE and excess <= TOLERANCE:
                 self.solver.accept(probe.result.velocity)
                 return StepCandidate(0.0, 0.0, probe.q, probe.result, margin)
-        best = self._sequential_qp(a, b, v_sec, bounds, q_now, v_prev, use_zmp, friction)
+            loaded = loaded_excess > TOLERANCE
+        best = self._sequential_qp(a, b, v_sec, bounds, q_now, v_prev, use_zmp, friction, loaded)
         if may_coast and use_zmp and (best.result.relaxed or best.shortfall > TOLERANCE):
             # the imitation asks for more than the feet can give: coast instead (joints keep their
             # current rates, the smallest change of momentum), unless that is no better
             coast = v_sec.copy()
             coast[p.idx_v] = v_prev[p.idx_v]
-            alt = self._sequential_qp(a, b, coast, bounds, q_now, v_prev, use_zmp, friction)
+            alt = self._sequential_qp(a, b, coast, bounds, q_now, v_prev, use_zmp, friction, loaded)
             if alt.rank < best.rank:
                 best = alt
         return best
 
     def _sequential_qp(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
                        q_now: np.ndarray, v_prev: np.ndarray, use_zmp: bool,
-                       friction: FrictionLimit | None) -> StepCandidate:
+                       friction: FrictionLimit | None, loaded: bool = False) -> StepCandidate:
         """The QP step with the ZMP and friction rows linearised and re-linearised about what was
-        realised (up to ``zmp_iterations`` times); the best iterate."""
+        realised (up to ``zmp_iterations`` times); the best iterate. With ``loaded`` (or from the
+        first iterate whose loaded joints exceed their torque) the QP also carries the soles'
+        internal wrench and the loaded joints' torque rows (:meth:`_inequalities`)."""
         p, fps = self.params, self.fps
         guess, offset = None, np.zeros(self.model.nv)
         margin = p.zmp_margin
         best = None
+        loaded = loaded and self.contact_limit is not None
         for _ in range(p.zmp_iterations if use_zmp else 1):
-            inequalities: list[Constraint] = []
-            if use_zmp:
-                joints = self.torque_limit.joints if self.torque_limit is not None else None
-                wrench = linearised_wrench(self.model, self._dyn, q_now, v_prev, self.dt, guess, joints)
-                inequalities.append(self.zmp_limit.compute_constraint(wrench, offset, margin))
-                if friction is not None:
-                    inequalities.append(friction.compute_constraint(wrench, offset))
-                if self.torque_limit is not None:
-                    inequalities.append(self.torque_limit.compute_constraint(wrench, offset, v_prev, guess))
-            result = self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3,
-                                       inequalities=inequalities)
+            inequalities = (self._inequalities(q_now, v_prev, guess, offset, margin, friction, loaded)
+                            if use_zmp else [])
+            result = self._solve(a, b, v_sec, bounds, inequalities, loaded)
             q = self._integrate(q_now, result.velocity)
             if not use_zmp:
                 return StepCandidate(0.0, 0.0, q, result, np.inf)
             v_eff = pin.difference(self.model, q_now, q) * fps
-            actual, slide = self._margins(*self._realised_dynamics(q_now, q, v_prev), friction)
+            actual, slide, loaded_excess = self._margins(*self._realised_dynamics(q_now, q, v_prev), friction)
+            loaded = loaded or (loaded_excess > TOLERANCE and self.contact_limit is not None)
             candidate = StepCandidate(max(p.zmp_margin - actual, 0.0), max(slide, 0.0), q, result, actual)
             if best is None or candidate.score < best.score:
                 best = candidate
@@ -324,6 +339,67 @@ class PythonBalanceStep:
             if actual < p.zmp_margin:
                 margin = min(margin + (p.zmp_margin - actual), 0.5 * float(np.max(p.offsets)))
         return best
+
+    def _inequalities(self, q_now: np.ndarray, v_prev: np.ndarray, guess: np.ndarray | None,
+                      offset: np.ndarray, margin: float, friction: FrictionLimit | None,
+                      loaded: bool) -> list[Constraint]:
+        """The frame's rows, linearised about ``guess``: the ZMP, friction, the free joints' torques
+        and (``loaded``) the soles' cones and the loaded joints' torques on [v, z] (the others padded
+        with zeros for z)."""
+        torque, contact = self.torque_limit, self.contact_limit if loaded else None
+        t = len(torque.joints) if torque is not None else 0
+        rows = [torque.joints] if torque is not None else []
+        if contact is not None:
+            rows += [np.arange(6), contact.joints]
+        joints = np.concatenate(rows) if rows else None
+        wrench = linearised_wrench(self.model, self._dyn, q_now, v_prev, self.dt, guess, joints)
+        free = wrench     # the free joints' rows of the torques
+        if joints is not None:
+            free = wrench._replace(torque_slope=wrench.torque_slope[:t],
+                                   torque_constant=wrench.torque_constant[:t])
+        out = [self.zmp_limit.compute_constraint(wrench, offset, margin)]
+        if friction is not None:
+            out.append(friction.compute_constraint(wrench, offset))
+        if torque is not None:
+            out.append(torque.compute_constraint(free, offset, v_prev, guess))
+        if contact is None:
+            return out
+        extra = contact.extra_variables
+        out = [Constraint(np.hstack([c.G, np.zeros((c.rows, extra))]), c.h) for c in out]
+        out.append(contact.compute_constraint(self._sole_jacobians(), wrench.torque_slope[t:],
+                                              wrench.torque_constant[t:], offset, v_prev, guess))
+        return out
+
+    def _solve(self, a: np.ndarray, b: np.ndarray, v_sec: np.ndarray, bounds: Bounds,
+               inequalities: list[Constraint], loaded: bool) -> SolverResult:
+        """The QP on v, or (``loaded``) on [v, z] with z free (the regularisation its only weight);
+        the result's velocity is v."""
+        p = self.params
+        if not loaded:
+            return self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3,
+                                     inequalities=inequalities)
+        self._loaded_used = True
+        extra = self.contact_limit.extra_variables
+        pad = np.zeros(extra)
+        weights = np.concatenate([p.weights, np.full(extra, p.internal_wrench_weight)])
+        wide = Bounds(np.concatenate([bounds.lower, np.full(extra, -np.inf)]),
+                      np.concatenate([bounds.upper, np.full(extra, np.inf)]))
+        result = self.solver.solve(np.hstack([a, np.zeros((len(a), extra))]), b, np.concatenate([v_sec, pad]),
+                                   wide, weights=weights, com_rows=3,
+                                   inequalities=inequalities)
+        if not result.relaxed:
+            return SolverResult(result.velocity[:self.model.nv].copy(), False)
+        # the loaded joints cannot be held with the primary task and the other rows: give them up
+        # (they are the least important), not the CoM (the solver's order)
+        nv = self.model.nv
+        return self.solver.solve(a, b, v_sec, bounds, weights=p.weights, com_rows=3,
+                                 inequalities=[Constraint(c.G[:, :nv], c.h) for c in inequalities[:-1]])
+
+    def _sole_jacobians(self) -> SoleJacobians:
+        """The sole Jacobians at the frame's configuration (computed once per frame)."""
+        if self._soles is None:
+            self._soles = self.contact_limit.jacobians(self.model, self._jac_data, self._frame_q)
+        return self._soles
 
     def _integrate(self, q_now: np.ndarray, v: np.ndarray) -> np.ndarray:
         """q_now moved by v (nv,) for one frame, then (``sole_projection``) the soles put back."""
@@ -346,23 +422,28 @@ class PythonBalanceStep:
         return q
 
     def _realised_dynamics(self, q_now: np.ndarray, q: np.ndarray,
-                           v_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The ground wrench (6,) (world origin, world frame) and the motor torques (nv,) of this
-        frame for the step q_now -> q, from the finite differences the reported ZMP uses: the
-        inverse dynamics plus the joints' friction (:mod:`ik.joint_friction`)."""
+                           v_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ground wrench (6,) (world origin, world frame), the motor torques (nv,) and the inverse
+        dynamics (nv,) of this frame for the step q_now -> q, from the finite differences the
+        reported ZMP uses (motor: the inverse dynamics plus the joints' friction,
+        :mod:`ik.joint_friction`)."""
         p = self.params
         v_eff = pin.difference(self.model, q_now, q) * self.fps
         v_c = 0.5 * (v_prev + v_eff)
         tau = pin.rnea(self.model, self._dyn, q_now, v_c, (v_eff - v_prev) * self.fps)
         world = self._dyn.liMi[1].act(pin.Force(tau[:6]))      # root joint: liMi is its world placement
         motor = tau + friction_torque(v_c, p.joint_damping, p.joint_friction, p.friction_speed)
-        return np.concatenate([world.linear, world.angular]), motor
+        return np.concatenate([world.linear, world.angular]), motor, tau
 
-    def _margins(self, wrench: np.ndarray, torques: np.ndarray,
-                 friction: FrictionLimit | None) -> tuple[float, float]:
-        """(ZMP margin m, limit excess) of a ground wrench (6,) and inverse dynamics (nv,): the excess
-        is the friction rows' per newton or the torques' as a fraction of their limits, the larger."""
+    def _margins(self, wrench: np.ndarray, torques: np.ndarray, rigid: np.ndarray,
+                 friction: FrictionLimit | None) -> tuple[float, float, float]:
+        """(ZMP margin m, limit excess, the loaded joints' excess) of a ground wrench (6,), motor
+        torques (nv,) and inverse dynamics (nv,): the excess is the friction rows' per newton or a
+        torque's as a fraction of its limit (the loaded joints' with the least-torque split of the
+        soles), the largest."""
         excess = friction.excess(wrench) if friction is not None else 0.0
         if self.torque_limit is not None:
             excess = max(excess, self.torque_limit.excess(torques))
-        return self.zmp_limit.margin_of(wrench, self.params.zmp_margin), excess
+        loaded = (self.contact_limit.excess(self._sole_jacobians(), rigid, torques)
+                  if self.contact_limit is not None else -1.0)
+        return self.zmp_limit.margin_of(wrench, self.params.zmp_margin), max(excess, loaded), loaded

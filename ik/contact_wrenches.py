@@ -34,7 +34,8 @@ from proxsuite import proxqp
 from ik.torque_limits import torque_limits
 from stabiliser.sole_contact import SoleCone
 
-__all__ = ["DEFAULT_COP_MARGIN", "DEFAULT_FRICTION", "ContactSplit", "ContactWrenchSplitter", "splitter_for"]
+__all__ = ["DEFAULT_COP_MARGIN", "DEFAULT_FRICTION", "ContactSplit", "ContactWrenchSplitter", "block_rows",
+           "closest_split", "least_torque_split", "splitter_for"]
 
 #: Coulomb friction the split assumes (as the balance step's default, below the floor's, for margin).
 DEFAULT_FRICTION = 0.7
@@ -80,7 +81,7 @@ class ContactWrenchSplitter:
         self.model, self.data = model, model.createData()
         self.frames, self.cones, self.loose = list(sole_frames), cones, loose
         self.idx_v = np.asarray(idx_v)
-        self.rows = (_block_rows(cones), _block_rows(loose))   # the cones' rows, with and without margin
+        self.rows = (block_rows(cones), block_rows(loose))   # the cones' rows, with and without margin
         self._subset_rows: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}   # fewer soles
         self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.scale = 1.0 / self.torque_limit**2
@@ -109,16 +110,10 @@ class ContactWrenchSplitter:
             # one sole on the ground: the base rows fix its wrench (no split to choose); only
             # whether it lies in the cone, with or without the margin, is left to find
             w, level = self._single(base, tau[:6], rows)
+            if w is None:
+                w = closest_split(hess, grad, base, tau[:6], rows[1])
         else:
-            w, level = _equality_optimum(hess, grad, base, tau[:6], rows[0]), 2
-            for cone_rows in (rows if w is None else ()):
-                w = self._solve(hess, grad, base, tau[:6], cone_rows)
-                if w is not None:
-                    break
-                level -= 1
-        if w is None:
-            level = 0
-            w = self._closest(hess, grad, base, tau[:6], rows[1])
+            w, level = least_torque_split(hess, grad, base, tau[:6], rows[0], rows[1])
         wrenches = np.zeros((s, 6))
         wrenches[sel] = w.reshape(-1, 6)
         return ContactSplit(wrenches, tau_j - joints @ w, level, tau[:6] - base @ w)
@@ -142,36 +137,9 @@ class ContactWrenchSplitter:
         if sel == tuple(range(len(self.frames))):
             return self.rows
         if sel not in self._subset_rows:
-            self._subset_rows[sel] = (_block_rows([self.cones[i] for i in sel]),
-                                      _block_rows([self.loose[i] for i in sel]))
+            self._subset_rows[sel] = (block_rows([self.cones[i] for i in sel]),
+                                      block_rows([self.loose[i] for i in sel]))
         return self._subset_rows[sel]
-
-    def _solve(self, hess, grad, base, target, c: np.ndarray) -> np.ndarray | None:
-        """The least-torque split inside the cones of rows ``c`` (None when they cannot supply the
-        base rows)."""
-        row = len(c)
-        scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
-        res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
-                                 np.zeros(row),
-                                 eps_abs=1e-10, max_iter=2000)
-        if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
-            return None
-        w = np.asarray(res.x) * scale
-        if np.max(c @ w) > 1e-6 * scale or np.max(np.abs(base @ w - target)) > 1e-6 * scale:
-            return None
-        return w
-
-    def _closest(self, hess, grad, base, target, c: np.ndarray) -> np.ndarray:
-        """The base rows as a heavily weighted target inside the cones without margin (rows ``c``):
-        the closest split the soles allow (the CoP on a sole's edge, friction at its limit)."""
-        weight = 1e6
-        scale = max(float(np.abs(target).max()), 1.0)
-        row = len(c)
-        lhs = (hess + weight * base.T @ base) * scale
-        rhs = grad - weight * base.T @ target
-        res = proxqp.dense.solve(lhs, rhs, None, None, c, np.full(row, -1e20), np.zeros(row), eps_abs=1e-10,
-                                 max_iter=4000)
-        return np.asarray(res.x) * scale
 
     def split_trajectory(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
                          native: bool = True,
@@ -222,6 +190,57 @@ class ContactWrenchSplitter:
                 np.array([x.residual for x in out]).reshape(n, 6))
 
 
+def least_torque_split(hess: np.ndarray, grad: np.ndarray, base: np.ndarray, target: np.ndarray,
+                       cone_rows: np.ndarray, loose_rows: np.ndarray,
+                       closest: bool = True) -> tuple[np.ndarray, int]:
+    """The split of two or more soles: the wrenches w (6S,) (sole frames, N and N m) that minimise
+    ``1/2 w^T hess w + grad^T w`` with ``base @ w = target`` (the base rows of the inverse dynamics)
+    inside the cones (``cone_rows @ w <= 0``), else inside the cones without the margin
+    (``loose_rows``), else the closest split inside those (``closest``; without it the optimum
+    without the cones); and its level (2, 1, 0 as :attr:`ContactSplit.feasible`). hess (6S, 6S),
+    grad (6S,), base (6, 6S), target (6,)."""
+    free = _kkt_split(hess, grad, base, target)
+    scale = max(float(np.abs(target).max()), 1.0)
+    if free is not None and np.max(cone_rows @ free) <= -1e-9 * scale:
+        return free, 2
+    for level, rows in ((2, cone_rows), (1, loose_rows)):
+        w = _split_inside(hess, grad, base, target, rows)
+        if w is not None:
+            return w, level
+    if closest or free is None:
+        return closest_split(hess, grad, base, target, loose_rows), 0
+    return free, 0
+
+
+def _split_inside(hess, grad, base, target, c: np.ndarray) -> np.ndarray | None:
+    """The least-torque split inside the cones of rows ``c`` (None when they cannot supply the
+    base rows)."""
+    row = len(c)
+    scale = max(float(np.abs(target).max()), 1.0)            # the QP in units of the base wrench
+    res = proxqp.dense.solve(hess * scale, grad, base, target / scale, c, np.full(row, -1e20),
+                             np.zeros(row),
+                             eps_abs=1e-10, max_iter=2000)
+    if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+        return None
+    w = np.asarray(res.x) * scale
+    if np.max(c @ w) > 1e-6 * scale or np.max(np.abs(base @ w - target)) > 1e-6 * scale:
+        return None
+    return w
+
+
+def closest_split(hess, grad, base, target, c: np.ndarray) -> np.ndarray:
+    """The base rows as a heavily weighted target inside the cones without margin (rows ``c``):
+    the closest split the soles allow (the CoP on a sole's edge, friction at its limit)."""
+    weight = 1e6
+    scale = max(float(np.abs(target).max()), 1.0)
+    row = len(c)
+    lhs = (hess + weight * base.T @ base) * scale
+    rhs = grad - weight * base.T @ target
+    res = proxqp.dense.solve(lhs, rhs, None, None, c, np.full(row, -1e20), np.zeros(row), eps_abs=1e-10,
+                             max_iter=4000)
+    return np.asarray(res.x) * scale
+
+
 def _native_module():
     """The compiled module when it is usable and has ``split_contacts`` (an older build may lack it),
     else None."""
@@ -232,23 +251,19 @@ def _native_module():
     return module if module is not None and hasattr(module, "split_contacts") else None
 
 
-def _equality_optimum(hess: np.ndarray, grad: np.ndarray, base: np.ndarray, target: np.ndarray,
-                      rows: np.ndarray) -> np.ndarray | None:
-    """The least-torque split without the cones (KKT of the equality-constrained problem), when it
-    happens to lie inside them (``rows``: their block rows; then it is the constrained optimum too),
-    else None."""
+def _kkt_split(hess: np.ndarray, grad: np.ndarray, base: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+    """The least-torque split without the cones (KKT of the equality-constrained problem); None
+    when the system is singular. (When it lies inside the cones it is the constrained optimum too.)"""
     n, m = hess.shape[0], base.shape[0]
     kkt = np.zeros((n + m, n + m))
     kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = hess, base.T, base
     try:
-        w = np.linalg.solve(kkt, np.concatenate([-grad, target]))[:n]
+        return np.linalg.solve(kkt, np.concatenate([-grad, target]))[:n]
     except np.linalg.LinAlgError:
         return None
-    scale = max(float(np.abs(target).max()), 1.0)
-    return w if np.max(rows @ w) <= -1e-9 * scale else None
 
 
-def _block_rows(cones: list[SoleCone]) -> np.ndarray:
+def block_rows(cones: list[SoleCone]) -> np.ndarray:
     """(sum M_i, 6S) the cones' face rows, block-diagonal over the soles' wrenches."""
     rows = np.zeros((sum(len(k.rows) for k in cones), 6 * len(cones)))
     at = 0

@@ -207,9 +207,12 @@ class QPSolver:
             c = np.vstack([c, inequality.G])
             c_lo = np.concatenate([lo, np.full(inequality.rows, -1e12)])
             c_hi = np.concatenate([hi, inequality.h])
-        guess = (proxqp.InitialGuess.WARM_START if self._warm is not None
+        # the last solution warm-starts the QP when it has this QP's variables (the balance step
+        # adds the soles' internal wrench to v on some frames)
+        warm = self._warm if self._warm is not None and len(self._warm) == n else None
+        guess = (proxqp.InitialGuess.WARM_START if warm is not None
                  else proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS)
-        res = proxqp.dense.solve(hess, grad, a, b, c, c_lo, c_hi, x=self._warm, eps_abs=1e-9, max_iter=4000,
+        res = proxqp.dense.solve(hess, grad, a, b, c, c_lo, c_hi, x=warm, eps_abs=1e-9, max_iter=4000,
                                  initial_guess=guess, compute_preconditioner=self.preconditioner)
         if res.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None

@@ -64,6 +64,24 @@ def test_native_step_equals_python_on_real_clips(clip, robot_name, speed, solver
 
 
 @needs_native
+@pytest.mark.parametrize(("robot_name", "frames"), [("talos", 140), ("g1", 300)])
+def test_native_step_equals_python_where_the_legs_torque_rows_are_active(robot_name, frames):
+    """With 45 % of the torque the legs' rows (soles' wrenches as QP variables) are needed on many
+    frames: both engines take the same steps there too. (TALOS stops at 140 frames: from frame 145
+    on, a difference at the last bit between the engines grows, as it does between two Python runs
+    one of which starts 1e-12 rad away: docs/dynamic_feasibility.md.)"""
+    robot = load_robot(robot_name)
+    q, qd, fps, rots = _targets("mocap/cmu/bvh11_131_01.bvh", robot_name, frames)
+    out = {engine: track(robot, q, 1.5 * qd, 1.5 * fps, base_orientations=rots,
+                         options=BalanceOptions(engine=engine, torque_margin=0.45))
+           for engine in ("python", "native")}
+    py, nat = out["python"], out["native"]
+    assert py.loaded_frames >= 25 and py.loaded_frames == nat.loaded_frames
+    assert np.abs(py.configurations - nat.configurations).max() < 1e-9
+    assert (py.relaxed_frames, py.margin_shortfalls) == (nat.relaxed_frames, nat.margin_shortfalls)
+
+
+@needs_native
 def test_tracker_state_is_shared_by_step_and_run():
     robot = load_robot("talos")
     n = 60

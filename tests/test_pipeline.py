@@ -3,6 +3,7 @@
 * soles: on z = 0 within 1 mm at the start; drift at most 0.5 mm and 0.05 degrees;
 * zero joint position or velocity limit violations (URDF limits);
 * multibody ZMP inside the support polygon, at least 20 mm from its boundary;
+* every joint's motor torque (the file's torques plus the joint's friction) within its limit;
 * upper-body clips: kinematic (``stabilise=False``) mean arm fidelity <= 10 degrees with zero limit
   violations, and the balanced result within 3 degrees of it.
 """
@@ -11,7 +12,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from ik.joint_friction import FRICTION_SPEED, joint_friction
 from ik.robot import load_robot
+from ik.torque_limits import torque_limits
 from retarget.conversion import STEPPING_MESSAGE, convert, map_motion
 from retarget.errors import OptionError
 from stabiliser.support import signed_distance
@@ -53,6 +56,19 @@ def test_balanced_invariants_every_frame(clip, robot):
     s = traj.metadata["summary"]
     assert s["position_limit_violations"] == 0 and s["velocity_limit_violations"] == 0
     assert s["zmp_inside_all_frames"]
+    _assert_torques_within_limits(rob, traj)
+
+
+def _assert_torques_within_limits(rob, traj):
+    """Every joint's motor torque, every frame: the file's joint torques (rigid body, with the soles'
+    split) plus the URDF's damping and dry friction at the file's joint velocities, within the limit."""
+    damping, friction = joint_friction(rob.model)
+    v = traj.joint_velocities
+    motor = (traj.joint_torques + damping[rob.idx_v] * v
+             + friction[rob.idx_v] * np.tanh(v / FRICTION_SPEED))
+    use = np.abs(motor) / torque_limits(rob)
+    k, j = np.unravel_index(np.argmax(use), use.shape)
+    assert use[k, j] <= 1.0, f"{rob.joint_names[j]} asks {use[k, j]:.2f}x its torque limit at frame {k}"
 
 
 UPPER = [DATA / c for c in UPPER_BODY_CLIPS if (DATA / c).exists()]

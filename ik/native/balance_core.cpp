@@ -23,7 +23,7 @@ constexpr double kTolerance = 1e-3;  // a step meets a limit when it misses it b
 
 BalanceCore::BalanceCore(const pinocchio::Model& model, const BalanceParameters& params, const VectorXd& q_start,
                          const Eigen::Matrix3d& base_orientation)
-    : model_(model), p_(params), kin_(model), dyn_(model), base_target_(base_orientation),
+    : model_(model), p_(params), kin_(model), dyn_(model), jac_data_(model), base_target_(base_orientation),
       solver_(params.weights, params.regularisation, params.relax_weight, params.qp_preconditioner) {
   const int nv = model_.nv;
   if (q_start.size() != model_.nq) throw std::invalid_argument("q_start has the wrong size");
@@ -39,6 +39,9 @@ BalanceCore::BalanceCore(const pinocchio::Model& model, const BalanceParameters&
   if (p_.twist_rows.cols() != 6) p_.twist_rows.resize(0, 6);
   if (p_.friction_rows.cols() != 6) p_.friction_rows.resize(0, 6);
   jac_sole_.assign(2, MatrixXd::Zero(6, nv));
+  if (has_contact_limit() && (p_.sole_cone_rows.cols() != 12 || p_.contact_torque_limits.size() != p_.contact_joints.size() ||
+                              p_.split_scale.size() != nj || p_.split_rows.cols() != 12 || p_.split_loose.cols() != 12))
+    throw std::invalid_argument("the loaded joints' torque rows disagree in size");
   update(q_start);
   history_.push_back(q_);
   com_history_.push_back(com_);
@@ -62,7 +65,10 @@ VectorXd BalanceCore::step(const VectorXd& joint_target, const VectorXd& joint_v
   const Bounds bounds = joint_velocity_bounds(p_, q_, model_.nv);
   VectorXd v_prev = VectorXd::Zero(model_.nv);
   if (history_.size() > 1) v_prev = pinocchio::difference(model_, history_[history_.size() - 2], history_.back()) * fps;
+  soles_.reset();
+  loaded_used_ = false;
   const StepCandidate best = best_step(a, b, v_sec, bounds, v_prev);
+  loaded_frames_ += loaded_used_ ? 1 : 0;
   if (p_.use_qp && p_.zmp_margin > 0 && best.zmp_margin < p_.zmp_margin - kTolerance) ++margin_shortfalls_;
   relaxed_frames_ += best.result.relaxed ? 1 : 0;
   update(best.q);
@@ -199,6 +205,7 @@ StepCandidate BalanceCore::best_step(const MatrixXd& a, const VectorXd& b, const
                                      const VectorXd& v_prev) {
   const bool use_zmp = p_.use_qp && p_.zmp_margin > 0;
   const VectorXd q_now = q_;
+  frame_q_ = q_now;
   const bool two = use_zmp && p_.twist_rows.rows() > 0;
   const Probe probe = use_zmp ? probe_step(a, b, v_sec, bounds, q_now, v_prev) : Probe();
   StepCandidate best;
@@ -216,7 +223,7 @@ Probe BalanceCore::probe_step(const MatrixXd& a, const VectorXd& b, const Vector
   Probe pr;
   if (!solver_.equality_step(a, b, v_sec, bounds, pr.v)) return pr;
   pr.q = integrate(q_now, pr.v);
-  pr.wrench = realised_wrench(q_now, pr.q, v_prev, pr.tau);
+  pr.wrench = realised_wrench(q_now, pr.q, v_prev, pr.tau, pr.rigid);
   pr.ok = true;
   return pr;
 }
@@ -225,18 +232,20 @@ Probe BalanceCore::probe_step(const MatrixXd& a, const VectorXd& b, const Vector
 StepCandidate BalanceCore::frame(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
                                  const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction,
                                  bool may_coast, const Probe& probe) {
+  bool loaded = false;  // the loaded joints' torque rows are needed (their realised torques exceed)
   if (use_zmp && probe.ok) {
-    const auto [margin, excess] = margins(probe.wrench, probe.tau, friction);
-    if (margin >= p_.zmp_margin - kTolerance && excess <= kTolerance) {
+    const Margins m = margins(probe.wrench, probe.tau, probe.rigid, friction);
+    if (m.zmp >= p_.zmp_margin - kTolerance && m.excess <= kTolerance) {
       solver_.accept(probe.v);
-      return {0.0, 0.0, probe.q, {probe.v, false}, margin};
+      return {0.0, 0.0, probe.q, {probe.v, false}, m.zmp};
     }
+    loaded = m.loaded > kTolerance;
   }
-  StepCandidate best = sequential_qp(a, b, v_sec, bounds, q_now, v_prev, use_zmp, friction);
+  StepCandidate best = sequential_qp(a, b, v_sec, bounds, q_now, v_prev, use_zmp, friction, loaded);
   if (may_coast && use_zmp && (best.result.relaxed || best.shortfall > kTolerance)) {
     VectorXd coast = v_sec;
     for (int j = 0; j < p_.idx_v.size(); ++j) coast(p_.idx_v(j)) = v_prev(p_.idx_v(j));
-    StepCandidate alt = sequential_qp(a, b, coast, bounds, q_now, v_prev, use_zmp, friction);
+    StepCandidate alt = sequential_qp(a, b, coast, bounds, q_now, v_prev, use_zmp, friction, loaded);
     if (alt.better_than(best)) best = alt;
   }
   return best;
@@ -245,7 +254,7 @@ StepCandidate BalanceCore::frame(const MatrixXd& a, const VectorXd& b, const Vec
 // the best iterate of the sequential QP (PythonBalanceStep._sequential_qp)
 StepCandidate BalanceCore::sequential_qp(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec,
                                          const Bounds& bounds, const VectorXd& q_now, const VectorXd& v_prev,
-                                         bool use_zmp, const MatrixXd& friction) {
+                                         bool use_zmp, const MatrixXd& friction, bool loaded) {
   const double fps = p_.fps;
   std::optional<VectorXd> guess;
   VectorXd offset = VectorXd::Zero(model_.nv);
@@ -254,24 +263,20 @@ StepCandidate BalanceCore::sequential_qp(const MatrixXd& a, const VectorXd& b, c
   bool have_best = false;
   StepCandidate best;
   const int iterations = use_zmp ? std::max(p_.zmp_iterations, 1) : 1;
+  loaded = loaded && has_contact_limit();
   for (int it = 0; it < iterations; ++it) {
-    std::vector<Constraint> inequalities;
-    if (use_zmp) {
-      MatrixXd w_lin, t_lin;
-      VectorXd w0, t0;
-      linearised_wrench(model_, dyn_, q_now, v_prev, guess ? *guess : v_prev, dt_, p_.torque_joints, w_lin, w0, t_lin,
-                        t0);
-      inequalities.push_back(wrench_constraint(zmp_rows(p_, margin), w_lin, w0, offset));
-      if (friction.rows() > 0) inequalities.push_back(wrench_constraint(friction, w_lin, w0, offset));
-      if (p_.torque_joints.size() > 0) inequalities.push_back(torque_constraint(p_, t_lin, t0, offset, v_prev, guess ? *guess : v_prev));
-    }
-    const Solution result = solve(a, b, v_sec, bounds, inequalities);
+    const std::vector<Constraint> rows =
+        use_zmp ? inequalities(q_now, v_prev, guess ? *guess : v_prev, offset, margin, friction, loaded)
+                : std::vector<Constraint>();
+    const Solution result = solve(a, b, v_sec, bounds, rows, loaded);
     const VectorXd q = integrate(q_now, result.v);
     if (!use_zmp) return {0.0, 0.0, q, result, std::numeric_limits<double>::infinity()};
     const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
-    VectorXd tau;
-    const Wrench wrench = realised_wrench(q_now, q, v_prev, tau);
-    const auto [actual, slide] = margins(wrench, tau, friction);
+    VectorXd tau, rigid;
+    const Wrench wrench = realised_wrench(q_now, q, v_prev, tau, rigid);
+    const Margins m = margins(wrench, tau, rigid, friction);
+    const double actual = m.zmp, slide = m.excess;
+    loaded = loaded || (m.loaded > kTolerance && has_contact_limit());
     const double shortfall = std::max(p_.zmp_margin - actual, 0.0), excess = std::max(slide, 0.0);
     if (!have_best || shortfall < best.shortfall || (shortfall == best.shortfall && excess < best.excess)) {
       have_best = true;
@@ -286,30 +291,93 @@ StepCandidate BalanceCore::sequential_qp(const MatrixXd& a, const VectorXd& b, c
   return best;
 }
 
-// the solver's step: the QP with the inequalities, or the damped pseudo-inverse (ik.solvers)
+// the frame's rows linearised about guess: ZMP, friction, the free joints' torques and (loaded) the
+// soles' cones and the loaded joints' torques on [v, z], the others padded for z
+// (PythonBalanceStep._inequalities)
+std::vector<Constraint> BalanceCore::inequalities(const VectorXd& q_now, const VectorXd& v_prev, const VectorXd& guess,
+                                                  const VectorXd& offset, double margin, const MatrixXd& friction,
+                                                  bool loaded) {
+  const Eigen::Index t = p_.torque_joints.size(), c = loaded ? p_.contact_joints.size() : 0;
+  Eigen::VectorXi joints(t + (loaded ? 6 + c : 0));
+  joints.head(t) = p_.torque_joints;
+  if (loaded) {
+    for (int i = 0; i < 6; ++i) joints(t + i) = i;
+    joints.tail(c) = p_.contact_joints;
+  }
+  MatrixXd w_lin, t_lin;
+  VectorXd w0, t0;
+  linearised_wrench(model_, dyn_, q_now, v_prev, guess, dt_, joints, w_lin, w0, t_lin, t0);
+  std::vector<Constraint> out;
+  out.push_back(wrench_constraint(zmp_rows(p_, margin), w_lin, w0, offset));
+  if (friction.rows() > 0) out.push_back(wrench_constraint(friction, w_lin, w0, offset));
+  if (t > 0) out.push_back(torque_constraint(p_, t_lin.topRows(t), t0.head(t), offset, v_prev, guess));
+  if (!loaded) return out;
+  const Eigen::Index extra = 6 * p_.sole_frames.size(), nv = model_.nv;
+  for (Constraint& row : out) {
+    MatrixXd wide = MatrixXd::Zero(row.G.rows(), nv + extra);
+    wide.leftCols(nv) = row.G;
+    row.G = wide;
+  }
+  out.push_back(contact_torque_constraint(p_, soles(), t_lin.bottomRows(6 + c), t0.tail(6 + c), offset, v_prev, guess));
+  return out;
+}
+
+// the solver's step: the QP with the inequalities (on [v, z], z free, when loaded), or the damped
+// pseudo-inverse (ik.solvers; PythonBalanceStep._solve)
 Solution BalanceCore::solve(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
-                            const std::vector<Constraint>& inequalities) {
-  if (p_.use_qp) return solver_.solve(a, b, v_sec, bounds, 3, inequalities);
-  return {v_sec + damped_solve(a, b - a * v_sec, p_.pinv_damping), false};
+                            const std::vector<Constraint>& inequalities, bool loaded) {
+  if (!p_.use_qp) return {v_sec + damped_solve(a, b - a * v_sec, p_.pinv_damping), false};
+  if (!loaded) return solver_.solve(a, b, v_sec, bounds, 3, inequalities);
+  loaded_used_ = true;
+  const Eigen::Index extra = 6 * p_.sole_frames.size(), nv = model_.nv;
+  MatrixXd wide_a = MatrixXd::Zero(a.rows(), nv + extra);
+  wide_a.leftCols(nv) = a;
+  VectorXd wide_sec = VectorXd::Zero(nv + extra);
+  wide_sec.head(nv) = v_sec;
+  Bounds wide{VectorXd::Constant(nv + extra, -std::numeric_limits<double>::infinity()),
+              VectorXd::Constant(nv + extra, std::numeric_limits<double>::infinity())};
+  wide.lower.head(nv) = bounds.lower;
+  wide.upper.head(nv) = bounds.upper;
+  VectorXd weights = VectorXd::Constant(nv + extra, p_.internal_wrench_weight);
+  weights.head(nv) = p_.weights;
+  Solution out = solver_.solve(wide_a, b, wide_sec, wide, 3, inequalities, &weights);
+  if (!out.relaxed) {
+    out.v = VectorXd(out.v.head(nv));
+    return out;
+  }
+  // the loaded joints cannot be held with the primary task and the other rows: give them up (they
+  // are the least important), not the CoM (the solver's order)
+  std::vector<Constraint> narrow;
+  for (size_t i = 0; i + 1 < inequalities.size(); ++i)
+    narrow.push_back({inequalities[i].G.leftCols(nv), inequalities[i].h});
+  return solver_.solve(a, b, v_sec, bounds, 3, narrow);
+}
+
+const SoleJacobians& BalanceCore::soles() {
+  if (!soles_) soles_ = sole_jacobians(model_, jac_data_, frame_q_, p_);
+  return *soles_;
 }
 
 // the ground wrench and motor torques tau (nv,) of this frame for the step q_now -> q
 // (PythonBalanceStep._realised_dynamics)
-Wrench BalanceCore::realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau) {
+Wrench BalanceCore::realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau,
+                                    VectorXd& rigid) {
   const double fps = p_.fps;
   const VectorXd v_eff = pinocchio::difference(model_, q_now, q) * fps;
   const VectorXd v_c = 0.5 * (v_prev + v_eff);
   const Wrench wrench = contact_wrench(model_, dyn_, q_now, v_c, (v_eff - v_prev) * fps);
-  tau = dyn_.tau + friction_torque(p_, v_c);  // contact_wrench's RNEA, plus the joints' friction
+  rigid = dyn_.tau;                            // contact_wrench's RNEA
+  tau = rigid + friction_torque(p_, v_c);      // plus the joints' friction
   return wrench;
 }
 
 // PythonBalanceStep._margins
-std::pair<double, double> BalanceCore::margins(const Wrench& wrench, const VectorXd& tau,
-                                               const MatrixXd& friction) const {
+Margins BalanceCore::margins(const Wrench& wrench, const VectorXd& tau, const VectorXd& rigid,
+                             const MatrixXd& friction) {
   double excess = friction_excess(friction, wrench);
   if (p_.torque_joints.size() > 0) excess = std::max(excess, torque_excess(p_, tau));
-  return {zmp_margin_of(p_, wrench), excess};
+  const double loaded = has_contact_limit() ? contact_torque_excess(p_, soles(), rigid, tau) : -1.0;
+  return {zmp_margin_of(p_, wrench), std::max(excess, loaded), loaded};
 }
 
 }  // namespace balance

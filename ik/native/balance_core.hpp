@@ -11,6 +11,7 @@
 
 #include "balance_parameters.hpp"
 #include "common.hpp"
+#include "contact_torque_limit.hpp"
 #include "limits.hpp"
 #include "solvers.hpp"
 
@@ -19,7 +20,7 @@ namespace balance {
 // one candidate step of a frame (ik.balance_step.StepCandidate)
 struct StepCandidate {
   double shortfall = 0.0;  // m by which its ZMP misses the required margin
-  double excess = 0.0;     // friction excess per newton of normal force, or torque excess (fraction of limit)
+  double excess = 0.0;     // friction excess per newton of normal force, or a torque's excess (fraction of limit)
   VectorXd q;              // (nq,) the configuration it reaches
   Solution result;
   double zmp_margin = 0.0;  // m its ZMP is inside the polygon
@@ -36,7 +37,13 @@ struct Probe {
   bool ok = false;
   VectorXd v, q;
   Wrench wrench;
-  VectorXd tau;  // (nv,) the inverse dynamics of the step
+  VectorXd tau;    // (nv,) the motor torques of the step (inverse dynamics plus the joints' friction)
+  VectorXd rigid;  // (nv,) its inverse dynamics
+};
+
+// (ZMP margin m, limit excess, the loaded joints' excess) of a realised step (PythonBalanceStep._margins)
+struct Margins {
+  double zmp = 0.0, excess = 0.0, loaded = -1.0;
 };
 
 // the block of frames BalanceCore::run returns: configurations (n, nq), com (n, 3), zmp_reference (n, 2)
@@ -63,6 +70,7 @@ class BalanceCore {
   Eigen::Vector2d integral() const { return integral_; }
   int relaxed_frames() const { return relaxed_frames_; }
   int margin_shortfalls() const { return margin_shortfalls_; }
+  int loaded_frames() const { return loaded_frames_; }
   MatrixXd history() const;  // (up to 3, nq), oldest first
 
  private:
@@ -83,16 +91,22 @@ class BalanceCore {
                       const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction,
                       bool may_coast, const Probe& probe);
   StepCandidate sequential_qp(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
-                              const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction);
+                              const VectorXd& q_now, const VectorXd& v_prev, bool use_zmp, const MatrixXd& friction,
+                              bool loaded);
+  std::vector<Constraint> inequalities(const VectorXd& q_now, const VectorXd& v_prev, const VectorXd& guess,
+                                       const VectorXd& offset, double margin, const MatrixXd& friction, bool loaded);
   Solution solve(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
-                 const std::vector<Constraint>& inequalities);
-  Wrench realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau);
-  // (ZMP margin m, limit excess: friction per newton or torque as a fraction of its limit, the larger)
-  std::pair<double, double> margins(const Wrench& wrench, const VectorXd& tau, const MatrixXd& friction) const;
+                 const std::vector<Constraint>& inequalities, bool loaded);
+  Wrench realised_wrench(const VectorXd& q_now, const VectorXd& q, const VectorXd& v_prev, VectorXd& tau,
+                         VectorXd& rigid);
+  // ZMP margin m; limit excess: friction per newton or a torque as a fraction of its limit, the largest
+  Margins margins(const Wrench& wrench, const VectorXd& tau, const VectorXd& rigid, const MatrixXd& friction);
+  const SoleJacobians& soles();  // the sole Jacobians at the frame's configuration, once per frame
+  bool has_contact_limit() const { return p_.contact_joints.size() > 0; }
 
   pinocchio::Model model_;
   BalanceParameters p_;
-  pinocchio::Data kin_, dyn_;
+  pinocchio::Data kin_, dyn_, jac_data_;
   double dt_ = 0.01;
   pinocchio::SE3 sole_targets_[2];
   Eigen::Matrix3d base_target_;
@@ -104,8 +118,12 @@ class BalanceCore {
   std::deque<Eigen::Vector3d> com_history_;
   Eigen::Vector2d zmp_ref_, integral_;
   QpSolver solver_;
+  std::optional<SoleJacobians> soles_;  // of frame_q_ (contact_joints)
+  VectorXd frame_q_;                    // the configuration the frame starts from
   int relaxed_frames_ = 0;
   int margin_shortfalls_ = 0;
+  int loaded_frames_ = 0;     // frames whose QP carried the loaded joints' torque rows
+  bool loaded_used_ = false;
 };
 
 }  // namespace balance

@@ -35,6 +35,15 @@
   X(Eigen::VectorXd, joint_damping)    \
   X(Eigen::VectorXd, joint_friction)   \
   X(double, friction_speed)            \
+  X(Eigen::VectorXi, contact_joints)   \
+  X(Eigen::VectorXd, contact_torque_limits) \
+  X(Eigen::MatrixXd, sole_cone_rows)   \
+  X(Eigen::MatrixXd, split_rows)       \
+  X(Eigen::MatrixXd, split_loose)      \
+  X(Eigen::VectorXd, split_scale)      \
+  X(double, split_regularisation)      \
+  X(double, internal_wrench_scale)     \
+  X(double, internal_wrench_weight)    \
   X(double, zmp_margin)                \
   X(int, zmp_iterations)               \
   X(bool, use_qp)                      \

@@ -75,6 +75,10 @@ class NativeBalanceStep:
     def margin_shortfalls(self) -> int:
         return self._core.margin_shortfalls
 
+    @property
+    def loaded_frames(self) -> int:
+        return self._core.loaded_frames
+
     def step(self, joint_target: np.ndarray, joint_velocity: np.ndarray,
              base_orientation: np.ndarray | None = None) -> np.ndarray:
         """One frame (:meth:`ik.balance_step.PythonBalanceStep.step`); returns the next q (nq,)."""

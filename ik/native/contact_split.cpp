@@ -28,10 +28,9 @@ constexpr double kClosestWeight = 1e6;
 // the QP in units of the base wrench (max |target|, at least 1)
 double scale_of(const VectorXd& target) { return std::max(target.cwiseAbs().maxCoeff(), 1.0); }
 
-// the least-torque split without the cones (KKT of the equality-constrained problem) when it lies
-// inside them (_equality_optimum)
-bool equality_optimum(const MatrixXd& hess, const VectorXd& grad, const MatrixXd& base, const VectorXd& target,
-                      const MatrixXd& rows, VectorXd& w) {
+// the least-torque split without the cones (KKT of the equality-constrained problem); false when the
+// system is singular (_kkt_split)
+bool kkt_split(const MatrixXd& hess, const VectorXd& grad, const MatrixXd& base, const VectorXd& target, VectorXd& w) {
   const Eigen::Index n = hess.rows(), m = base.rows();
   MatrixXd kkt = MatrixXd::Zero(n + m, n + m);
   kkt.topLeftCorner(n, n) = hess;
@@ -45,7 +44,7 @@ bool equality_optimum(const MatrixXd& hess, const VectorXd& grad, const MatrixXd
   const VectorXd x = lu.solve(rhs);
   if (!x.allFinite()) return false;
   w = x.head(n);
-  return (rows * w).maxCoeff() <= -1e-9 * scale_of(target);
+  return true;
 }
 
 // the least-torque split inside the cones' rows (ContactWrenchSplitter._solve)
@@ -83,6 +82,20 @@ VectorXd closest(const MatrixXd& hess, const VectorXd& grad, const MatrixXd& bas
 }
 
 }  // namespace
+
+int least_torque_split(const MatrixXd& hess, const VectorXd& grad, const MatrixXd& base, const VectorXd& target,
+                       const MatrixXd& cone_rows, const MatrixXd& loose_rows, bool closest_fallback, VectorXd& w) {
+  VectorXd free;
+  const bool has_free = kkt_split(hess, grad, base, target, free);
+  if (has_free && (cone_rows * free).maxCoeff() <= -1e-9 * scale_of(target)) {
+    w = free;
+    return 2;
+  }
+  if (solve_inside(hess, grad, base, target, cone_rows, w)) return 2;
+  if (solve_inside(hess, grad, base, target, loose_rows, w)) return 1;
+  w = (closest_fallback || !has_free) ? closest(hess, grad, base, target, loose_rows) : free;
+  return 0;
+}
 
 void split_contacts(const pinocchio::Model& model, const MatrixXd& configurations, const MatrixXd& velocities,
                     const MatrixXd& accelerations, const VectorXi& sole_frames, const VectorXi& idx_v,
@@ -134,16 +147,7 @@ void split_contacts(const pinocchio::Model& model, const MatrixXd& configuration
     hess.diagonal().array() += regularisation;
     const VectorXd grad = -joints.transpose() * inv_sq_torque_limits.cwiseProduct(tau_j);
     VectorXd w;
-    int level = 2;
-    if (!equality_optimum(hess, grad, base, target, cone_rows, w)) {
-      if (!solve_inside(hess, grad, base, target, cone_rows, w)) {
-        level = 1;
-        if (!solve_inside(hess, grad, base, target, loose_rows, w)) {
-          level = 0;
-          w = closest(hess, grad, base, target, loose_rows);
-        }
-      }
-    }
+    const int level = least_torque_split(hess, grad, base, target, cone_rows, loose_rows, true, w);
     wrenches.row(k) = w.transpose();
     torques.row(k) = (tau_j - joints * w).transpose();
     levels(k) = level;

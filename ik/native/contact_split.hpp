@@ -8,6 +8,12 @@
 
 namespace balance {
 
+// ik.contact_wrenches.least_torque_split: the wrenches w (6S,) minimising 1/2 w^T hess w + grad^T w with
+// base w = target inside cone_rows, else inside loose_rows, else the closest split inside loose_rows
+// (closest_fallback; without it the optimum without the cones); returns the level (2, 1, 0)
+int least_torque_split(const MatrixXd& hess, const VectorXd& grad, const MatrixXd& base, const VectorXd& target,
+                       const MatrixXd& cone_rows, const MatrixXd& loose_rows, bool closest_fallback, VectorXd& w);
+
 // Per frame k of configurations (N, nq), velocities and accelerations (N, nv): the sole wrenches
 // (N, 6S) [f, n] per sole at its frame's origin, in its frame (LOCAL); the joint torques (N, J) at the
 // velocity indices idx_v (J,); the feasibility level (N,) (2 inside cone_rows, the cones with the CoP

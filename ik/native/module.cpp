@@ -88,6 +88,7 @@ void bind_balance_core() {
       .add_property("integral", &BalanceCore::integral)
       .add_property("relaxed_frames", &BalanceCore::relaxed_frames)
       .add_property("margin_shortfalls", &BalanceCore::margin_shortfalls)
+      .add_property("loaded_frames", &BalanceCore::loaded_frames)
       .add_property("history", &BalanceCore::history);
 }
 

@@ -52,9 +52,13 @@ VectorXd damped_solve(const MatrixXd& a, const VectorXd& rhs, double damping, do
 }
 
 Solution QpSolver::solve(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
-                         int com_rows, const std::vector<Constraint>& inequalities) {
+                         int com_rows, const std::vector<Constraint>& inequalities, const VectorXd* weights) {
   const int n = static_cast<int>(a.cols()), m = static_cast<int>(a.rows());
-  const VectorXd& w = weights_;
+  // the balance step adds variables (the soles' internal wrench) after v on some frames: weight 0
+  const VectorXd& given = weights != nullptr ? *weights : weights_;
+  const Eigen::Index k = std::min<Eigen::Index>(n, given.size());
+  VectorXd w = VectorXd::Zero(n);
+  w.head(k) = given.head(k);
   const VectorXd diag = w.array() + regularisation_;
   VectorXd lo, hi;
   finite_bounds(bounds, lo, hi);
@@ -146,9 +150,11 @@ bool QpSolver::proxqp_solve(MatrixXd hess, VectorXd grad, const MatrixXd& a_full
     a_eq = a_full.bottomRows(n_eq);
     b_eq = b_full.tail(n_eq);
   }
+  // the last solution warm-starts the QP when it has this QP's variables
+  const bool warm = has_warm_ && warm_.size() == hess.rows();
   std::optional<VectorXd> x0;
-  if (has_warm_) x0 = warm_;
-  const auto guess = has_warm_ ? pq::InitialGuessStatus::WARM_START
+  if (warm) x0 = warm_;
+  const auto guess = warm ? pq::InitialGuessStatus::WARM_START
                                : pq::InitialGuessStatus::EQUALITY_CONSTRAINED_INITIAL_GUESS;
   pq::Results<double> res = pq::dense::solve<double>(
       hess, grad, ref_of(a_eq), ref_of(b_eq), ref_of(c), ref_of(c_lo), ref_of(c_hi), VecRef(lo), VecRef(hi),

@@ -24,9 +24,10 @@ class QpSolver {
       : weights_(weights), regularisation_(regularisation), relax_weight_(relax_weight),
         preconditioner_(preconditioner) {}
 
-  // the first com_rows rows of a go soft first; when infeasible the last inequality is dropped first
+  // the first com_rows rows of a go soft first; when infeasible the last inequality is dropped first;
+  // weights (n,) replace the solver's own for this call (variables beyond them weigh 0)
   Solution solve(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds, int com_rows,
-                 const std::vector<Constraint>& inequalities);
+                 const std::vector<Constraint>& inequalities, const VectorXd* weights = nullptr);
 
   // the equality-constrained optimum if it lies inside the bounds (QPSolver.equality_step); nothing is remembered
   bool equality_step(const MatrixXd& a, const VectorXd& b, const VectorXd& v_sec, const Bounds& bounds,
