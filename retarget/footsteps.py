@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retarget.contacts import ContactPhases
+from retarget.gait_timing import TimingChange, TimingLimits, adapt_timing
 
 __all__ = ["FOOTSTEP_COLUMNS", "FootstepPlan", "StepLimits", "plan_footsteps", "rectangles_overlap"]
 
@@ -76,6 +77,8 @@ class FootstepPlan:
         fade: (N, 2) the share of the latest footstep in the sole's placement (1 in stance, from 1
             to 0 over a swing): a footstep shifted at touch-down carries its shift that much.
         adjusted: footsteps moved by the limits (reach, separation, overlap, turn).
+        timing: the changes of the person's timing (:func:`retarget.gait_timing.adapt_timing`;
+            empty when the plan keeps it).
     """
 
     footsteps: np.ndarray
@@ -85,6 +88,7 @@ class FootstepPlan:
     base_xy: np.ndarray
     fade: np.ndarray
     adjusted: int = 0
+    timing: tuple[TimingChange, ...] = ()
 
 
 def _rot(yaw: float) -> np.ndarray:
@@ -148,7 +152,8 @@ def footprints(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: 
 def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, valid: np.ndarray,
                    pelvis: np.ndarray, scale: float, standing_soles: np.ndarray, standing_yaws: np.ndarray,
                    standing_base: np.ndarray, limits: StepLimits,
-                   captured: tuple[int, int] | None = None) -> FootstepPlan:
+                   captured: tuple[int, int] | None = None,
+                   timing: TimingLimits | None = None) -> FootstepPlan:
     """Plan the robot's footsteps and sole paths for a clip.
 
     Args:
@@ -158,6 +163,8 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
             standing_yaws: (2,) rad; standing_base: (3,) its base, m (world).
         limits: the robot's :class:`StepLimits`.
         captured: the frames [a, b) that hold the person's motion (default all; see :func:`sole_paths`).
+        timing: when given, the schedule is adapted to it (:func:`retarget.gait_timing.adapt_timing`:
+            double supports lengthened, hops on one foot joined); None keeps the person's timing.
     """
     n = len(phases.stance)
     captured = (0, n) if captured is None else captured
@@ -213,12 +220,17 @@ def plan_footsteps(phases: ContactPhases, heel: np.ndarray, toe: np.ndarray, val
         local.append([xy[0], xy[1], yaw])
     footsteps = np.array(rows, dtype=float).reshape(-1, len(FOOTSTEP_COLUMNS))
     start = np.array([[*person0[side][0], person0[side][1]] for side in (0, 1)])
+    local = np.array(local).reshape(-1, 3)
+    changes: tuple[TimingChange, ...] = ()
+    if timing is not None:
+        adapted = adapt_timing(footsteps, n, phases.fps, timing)
+        footsteps, local, changes = adapted.footsteps, local[adapted.rows], tuple(adapted.changes)
     positions, yaws, contacts, fade = sole_paths(
         footsteps, n, standing_soles, standing_yaws, phases, heel, toe, scale, limits.clearance,
-        np.array(local).reshape(-1, 3), start, captured)
+        local, start, captured)
     base_xy = _base_reference(positions, yaws, heel, toe, valid, pelvis, scale, standing_base,
                               anchor_weights(phases.stance, phases.fps))
-    return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, fade, adjusted)
+    return FootstepPlan(footsteps, positions, yaws, contacts, base_xy, fade, adjusted, changes)
 
 
 def _person_start(prints, heel, toe, valid, captured_from: int = 0) -> dict[int, tuple[np.ndarray, float]]:

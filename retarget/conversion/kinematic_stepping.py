@@ -19,11 +19,15 @@ import pinocchio as pin
 from ik.robot import Robot
 from ik.stepping import SteppingTracker, sole_placement
 from retarget.contacts import ContactPhases, detect_contacts
-from retarget.conversion.statistics import ClipStatistics
+from retarget.conversion.options import CHUNK_FRAMES
+from retarget.conversion.sources import InMemorySource
+from retarget.conversion.statistics import ClipStatistics, clip_statistics, reference_frame
 from retarget.conversion.stepping_figures import path_length, stepping_figures
 from retarget.footsteps import FootstepPlan, StepLimits, plan_footsteps
+from retarget.gait_timing import TimingLimits
 
-__all__ = ["NO_CONTACT_MESSAGE", "ChunkedStepping", "SteppingPlan", "plan_stepping", "step_limits"]
+__all__ = ["NO_CONTACT_MESSAGE", "ChunkedStepping", "SteppingPlan", "motion_plan", "plan_stepping",
+           "step_limits"]
 
 NO_CONTACT_MESSAGE = ("stepping: the person's feet never rest on the detected ground (both feet need a "
                       "stance phase); feet held fixed instead, lower-body motion not imitated")
@@ -101,14 +105,15 @@ def step_limits(robot: Robot) -> StepLimits:
 
 
 def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float, n_lead: int, n_clip: int,
-                  n_out: int) -> SteppingPlan | None:
+                  n_out: int, timing: TimingLimits | None = None) -> SteppingPlan | None:
     """The clip's stepping plan on the output timeline, or None when the person's feet are never
     both found on the ground (:data:`NO_CONTACT_MESSAGE`: the conversion holds the feet instead).
 
     The plan covers the lead-in and the held end too: a foot the person has in the air at the first
     captured frame lifts during the lead-in (so its first swing lasts as long as the person's
     typical swing), and one still in the air at the last lands during the held end, below where the
-    person's foot is at the end (when the held end is long enough)."""
+    person's foot is at the end (when the held end is long enough). ``timing``: adapt the schedule
+    to what the robot can follow (:func:`retarget.gait_timing.adapt_timing`); None keeps the person's."""
     tracks = stats.tracks
     if tracks is None or not tracks.valid[:, :, 0].any(axis=0).all():
         return None
@@ -136,10 +141,24 @@ def plan_stepping(robot: Robot, stats: ClipStatistics, scale: float, fps: float,
     soles, yaws = standing_soles(robot)
     plan = plan_footsteps(timeline, framed(tracks.heel), framed(tracks.toe), framed(tracks.valid),
                           framed(tracks.pelvis), scale, soles, yaws, robot.q_standing[:3], step_limits(robot),
-                          captured=(n_lead, n_lead + n_clip))
+                          captured=(n_lead, n_lead + n_clip), timing=timing)
     return SteppingPlan(sole_positions=plan.positions, sole_yaws=plan.yaws, contacts=plan.contacts,
                         human_contacts=framed(phases.stance), base_xy=plan.base_xy, fade=plan.fade,
                         footsteps=plan.footsteps, phases=phases, plan=plan, scale=scale)
+
+
+def motion_plan(robot: Robot, motion, timing: TimingLimits | None = None, lead_in: float = 1.0,
+                lead_out: float = 0.5) -> SteppingPlan | None:
+    """The stepping plan a conversion of ``motion`` (:class:`retarget.motion.HumanMotion`) with these
+    lead-in and held-end durations (s) and default calibration makes (:func:`plan_stepping`)."""
+    source = InMemorySource(motion, CHUNK_FRAMES)
+    ref = reference_frame(source, "auto")
+    stats = clip_statistics(source, ref, "auto")
+    fps = source.fps
+    n_clip = source.n_frames - stats.dropped_frames
+    n_lead, n_out = int(round(lead_in * fps)), int(round(lead_out * fps))
+    return plan_stepping(robot, stats, robot.leg_length() / stats.leg_length, fps, n_lead, n_clip,
+                         n_out, timing)
 
 
 def _typical_swing(phases: ContactPhases) -> int:
