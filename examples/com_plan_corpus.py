@@ -1,7 +1,8 @@
 """The CoM plan of every real clip in which the person steps, both robots: the person's timing
 against the adapted one (:mod:`retarget.gait_timing`).
 
-    python examples/com_plan_corpus.py [DATA_DIR] [--robots talos,g1] [--jobs 2]
+    python examples/com_plan_corpus.py [DATA_DIR] [--robots talos,g1] [--jobs 2] [--double-support S]
+        [--min-swing S] [--clips NAME,...]
 
 Per clip and robot: the stepping plan of a default conversion (:func:`retarget.conversion.
 kinematic_stepping.motion_plan`), once with the person's timing and once adapted
@@ -53,10 +54,10 @@ def run_one(job: tuple[str, str]) -> list[dict]:
     from retarget.conversion.kinematic_stepping import motion_plan
     from retarget.gait_timing import TimingLimits
 
-    path, name = job
+    path, name, ds, swing = job
     robot, motion = load_robot(name), retarget.load_motion(path)
     rows = []
-    for timing in (None, TimingLimits()):
+    for timing in (None, TimingLimits(ds, swing)):
         plan = motion_plan(robot, motion, timing)
         com = plan_com(robot, plan, motion.fps)
         n_lead = int(round(motion.fps))
@@ -77,9 +78,16 @@ def run_one(job: tuple[str, str]) -> list[dict]:
 
 def main(argv: list[str]) -> int:
     parser = corpus_parser(__doc__)
+    from retarget.gait_timing import TimingLimits
+
+    parser.add_argument("--double-support", type=float, default=TimingLimits.double_support)
+    parser.add_argument("--min-swing", type=float, default=TimingLimits.min_swing)
+    parser.add_argument("--clips", default="", help="comma-separated substrings of the clip names")
     args = parser.parse_args(argv)
     clips = [Path(args.data) / c for c in CLIPS + MORE]
-    jobs = [(str(c), r) for c in clips if c.exists() for r in args.robots.split(",")]
+    clips = [c for c in clips if not args.clips or any(x in c.name for x in args.clips.split(","))]
+    jobs = [(str(c), r, args.double_support, args.min_swing) for c in clips if c.exists()
+            for r in args.robots.split(",")]
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = [r for rs in pool.map(run_one, jobs) for r in rs]
     print("| clip | robot | timing | person's double support s | changes (unresolved) | steps person L/R | "

@@ -45,8 +45,8 @@ class TimingLimits:
         min_swing: the shortest swing (frames in the air between two stances of one sole), s.
     """
 
-    double_support: float = 0.2
-    min_swing: float = 0.3
+    double_support: float = 0.1
+    min_swing: float = 0.4
 
 
 @dataclass(frozen=True)
