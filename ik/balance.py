@@ -24,6 +24,7 @@ from ik.balance_step import PythonBalanceStep, TrackedFrames
 from ik.dynamics import finite_difference_motion
 from ik.native.balance_step import NativeBalanceStep
 from ik.robot import Robot
+from ik.robot_cache import derived
 from ik.tasks import Configuration
 from stabiliser.errors import OptionError
 
@@ -69,6 +70,16 @@ def make_engine(model: pin.Model, params: BalanceParameters, q_start: np.ndarray
     return PythonBalanceStep(model, params, q_start, base_orientation)
 
 
+def _parameters(robot: Robot, fps: float, start: Configuration, polygon: np.ndarray,
+                options: BalanceOptions) -> BalanceParameters:
+    """:func:`ik.balance_parameters.balance_parameters`, computed once per robot for each start
+    configuration, polygon, rate and options (every conversion of a process starts from the same
+    standing posture, so a short clip no longer pays its cones and torque limits each time). The
+    engines only read the parameters."""
+    key = ("balance_parameters", float(fps), start.q.tobytes(), np.asarray(polygon).tobytes(), repr(options))
+    return derived(robot, key, lambda: balance_parameters(robot, fps, start, polygon, options))
+
+
 class BalanceTracker:
     """The balanced two-task IK one frame at a time; :func:`track` runs it over a clip.
 
@@ -93,7 +104,7 @@ class BalanceTracker:
         self.model = robot.model
         self._start = Configuration(robot.model, q_start)
         self.polygon = sole_polygon(robot, q_start)
-        self.parameters = balance_parameters(robot, fps, self._start, self.polygon, self.opts)
+        self.parameters = _parameters(robot, fps, self._start, self.polygon, self.opts)
         if base_orientation is None:
             base_orientation = self._start.data.oMi[1].rotation.copy()
         self._engine = make_engine(robot.model, self.parameters, self._start.q, base_orientation,

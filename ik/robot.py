@@ -18,6 +18,7 @@ velocities]. Actuated joints are the model's 1-DoF joints, in model order; :attr
 
 from __future__ import annotations
 
+import os
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -30,6 +31,7 @@ from ik.errors import ProfileError, ProfileWarning
 from ik.frame_conventions import describe_turn, turn_root_body
 from ik.models import bundled_profile
 from ik.profile import ChainSpec, RobotProfile, SoleSpec, load_profile
+from ik.robot_cache import cached_build, file_digest
 
 __all__ = ["PLACEHOLDER_VELOCITY", "ChainSpec", "Robot", "RobotProfile", "SoleSpec", "load_profile",
            "load_robot", "sole_from_contact_spheres"]
@@ -250,9 +252,16 @@ def load_robot(robot: str = "talos", urdf: str | Path | None = None,
         robot: bundled profile name (``talos``, ``g1``); ignored when ``profile`` is given.
         urdf: a URDF path that replaces the profile's.
         profile: a profile YAML path.
+
+    A process builds each robot once (:mod:`ik.robot_cache`: keyed by the profile's and the URDF's
+    contents); the returned Robot is shared, so callers must not modify it.
     """
     path = Path(profile) if profile is not None else bundled_profile(robot)
-    return Robot(load_profile(path, urdf=urdf))
+    # one build per set of inputs in a process (the files' contents, and where the model folder is)
+    key = (file_digest(path), file_digest(urdf), os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR"))
+    return cached_build(key, lambda: Robot(load_profile(path, urdf=urdf)),
+                        lambda built, seen: file_digest(built.profile.urdf) == seen[0],
+                        lambda built: (file_digest(built.profile.urdf),))
 
 
 def sole_from_contact_spheres(urdf: str | Path,

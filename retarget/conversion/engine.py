@@ -51,7 +51,8 @@ Progress = Callable[[str, int, int], None]
 
 def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot: Robot, opts: ConvertOptions,
                    chunk: int, progress: Progress | None = None, spool: bool = False,
-                   clock: dict | None = None, started: float | None = None) -> tuple[Any, dict[str, Any]]:
+                   clock: dict | None = None, started: float | None = None,
+                   engine: str = "auto") -> tuple[Any, dict[str, Any]]:
     """Convert a source into a sink (the one conversion path).
 
     Args:
@@ -60,6 +61,7 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
         chunk: frames per chunk (>= 2). progress: optional callback (stage, done, total).
         spool: keep the per-frame fidelity errors in temporary files (long clips), not in memory.
         clock: seconds per stage, added to. started: ``time.perf_counter()`` when the work began.
+        engine: the balance step's implementation (``"auto"``, ``"native"``, ``"python"``).
 
     Returns:
         What the sink's ``finish`` returns (a Trajectory, or the written path) and the summary
@@ -90,7 +92,7 @@ def run_conversion(source: MotionSource, make_sink: Callable[[int], Any], robot:
     lead_rot, lead_pos = _lead_in(robot, buffer.get("base_rotation", 0, 1)[0], n_lead)
     errors = SpooledFidelityErrors() if spool else FidelityErrors()
     sink = make_sink(n_total)
-    balancer = ChunkedBalance(robot, fps, opts, progress, n_total)
+    balancer = ChunkedBalance(robot, fps, opts, progress, n_total, engine)
     stepper = ChunkedStepping(robot, fps, plan) if plan is not None else None
     stage = "balance" if opts.stabilise else "kinematic"
     ev = TrajectoryEvaluation(robot, fps, n_total, n_lead, n_clip, chunk, sink, list(mapper.landmarks),
@@ -204,7 +206,7 @@ def _robot(robot: str | Robot, urdf: str | None, profile: str | None) -> Robot:
 
 def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Progress | None = None,
             urdf: str | None = None, profile: str | None = None, chunk_frames: int = CHUNK_FRAMES,
-            **options: Any) -> Trajectory:
+            engine: str = "auto", **options: Any) -> Trajectory:
     """Convert captured human motion into a balanced, limit-safe robot trajectory.
 
     Args:
@@ -214,6 +216,8 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Progres
         urdf, profile: any other robot (``--urdf/--profile``).
         chunk_frames: frames per chunk: the working memory beyond the clip, its mapped targets and
             the result is bounded by it; the result equals the whole-clip computation to rounding.
+        engine: the balance step's implementation: ``"auto"`` (the compiled one when it is built),
+            ``"native"`` or ``"python"`` (the reference; the same trajectory to 1e-11, slower).
         **options: fields of :class:`retarget.conversion.options.ConvertOptions`.
 
     Returns:
@@ -231,7 +235,7 @@ def convert(motion: HumanMotion, robot: str | Robot = "talos", progress: Progres
         return MemorySink(motion.fps, rob.name, list(rob.joint_names), n)
 
     traj, _ = run_conversion(InMemorySource(motion, chunk), make_sink, rob, opts, chunk, progress,
-                             clock=clock, started=started)
+                             clock=clock, started=started, engine=engine)
     return traj
 
 

@@ -11,6 +11,8 @@ does not cover). The arrays go to a sink, the figures to a :class:`SummaryBuilde
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 
@@ -18,6 +20,7 @@ from ik.contact_wrenches import splitter_for
 from ik.dynamics import trajectory_dynamics
 from ik.joint_friction import friction_torque, joint_friction
 from ik.robot import Robot
+from ik.robot_cache import derived
 from retarget import fidelity
 from retarget.conversion.summary import SummaryBuilder, sole_drift
 from retarget.conversion.timeline import ClipBuffer
@@ -109,8 +112,9 @@ class TrajectoryEvaluation:
         model = robot.model
         self.landmark_ids = {lm: model.getJointId(j) for lm, j in robot.profile.landmarks.items()}
         self.soles = list(robot.sole_frame_ids.values())
-        self.splitter = splitter_for(robot)
-        damping, dry = joint_friction(robot.model)
+        # built once per robot and thread (the splitter keeps a Pinocchio Data as scratch)
+        self.splitter = derived(robot, ("splitter", threading.get_ident()), lambda: splitter_for(robot))
+        damping, dry = derived(robot, "joint_friction", lambda: joint_friction(robot.model))
         self.joint_damping, self.joint_friction = damping[robot.idx_v], dry[robot.idx_v]
         self.builder: SummaryBuilder | None = None
 

@@ -101,7 +101,9 @@ def make_options(options: dict) -> ConvertOptions:
     return opts
 
 
-def balance_options(opts: ConvertOptions) -> BalanceOptions:
-    """The balance stage's options for a conversion."""
+def balance_options(opts: ConvertOptions, engine: str = "auto") -> BalanceOptions:
+    """The balance stage's options for a conversion; ``engine``: which implementation of the balance
+    step runs it (:data:`ik.balance_options.ENGINES`; the same result, so not a conversion option)."""
     return BalanceOptions(solver=opts.solver,
-                          lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height))
+                          lipm=LipmGains(opts.gamma, opts.k_xi, variable_height=opts.variable_height),
+                          engine=engine)

@@ -83,9 +83,10 @@ class ChunkedBalance:
     the velocity that leads into frame k; the tracker is created on frame 0 (standing legs, the
     first limited posture) and runs each chunk as one block (:meth:`ik.balance.BalanceTracker.run`)."""
 
-    def __init__(self, robot: Robot, fps: float, options: ConvertOptions, progress, n_total: int):
+    def __init__(self, robot: Robot, fps: float, options: ConvertOptions, progress, n_total: int,
+                 engine: str = "auto"):
         self.robot, self.fps, self.progress, self.n_total = robot, fps, progress, n_total
-        self.options = balance_options(options)
+        self.options = balance_options(options, engine)
         self.tracker: BalanceTracker | None = None
         self.previous: np.ndarray | None = None      # the limited posture of the frame before the chunk
 

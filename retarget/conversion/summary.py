@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ik.robot import Robot
+from ik.robot_cache import derived
 from retarget import fidelity
 from retarget.files import SpooledArray, spooled_percentile
 from retarget.rotations import log3
@@ -110,7 +111,9 @@ class SummaryBuilder:
         self.torque_over_frames = 0
         self.cop_min = np.full(len(robot.sole_frame_ids), np.inf)
         self.split_levels = np.zeros(3, dtype=int)
-        self.centre = polygon_centre(polygon)
+        # the same polygon for every conversion of a robot that starts standing: its centre once
+        key = ("polygon_centre", np.asarray(polygon, dtype=float).tobytes())
+        self.centre = derived(robot, key, lambda: polygon_centre(polygon)).copy()
         self.errors = FidelityErrors() if errors is None else errors
         model = robot.model
         data = model.createData()
