@@ -34,13 +34,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from ik.balance import BalanceOptions, track
 from ik.native import balance_module
 from ik.robot import Robot, load_robot
+from retarget.bench.round_trip import round_trip
+from retarget.bench.usage import kinematic_floor, library_call, whole_process
+from retarget.bench.usage_table import format_usage
 from retarget.conversion import ConvertOptions, convert, map_motion
 from retarget.conversion.timeline import smoothstep
+from retarget.errors import RetargetError
 from retarget.limiter import JointLimits, limit
 from retarget.motion import HumanMotion
 from retarget.readers import load_motion
@@ -66,6 +69,9 @@ class BenchResult:
     peak_rss_mib: float = 0.0
     scaling: dict[str, float] = field(default_factory=dict)
     stream: dict[str, float] = field(default_factory=dict)
+    library: list[dict] = field(default_factory=list)
+    process: list[dict] = field(default_factory=list)
+    round_trip: list[dict] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -78,21 +84,6 @@ def _best(fn, repeat: int):
         out = fn()
         best = min(best, time.perf_counter() - start)
     return best, out
-
-
-def kinematic_floor(robot, configurations: np.ndarray) -> float:
-    """Seconds for FK + joint Jacobians + CoM Jacobian + both sole Jacobians over the configurations."""
-    model = robot.model
-    data = model.createData()
-    fids = list(robot.sole_frame_ids.values())
-    start = time.perf_counter()
-    for q in configurations:
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        pin.jacobianCenterOfMass(model, data, False)
-        for fid in fids:
-            pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL)
-    return time.perf_counter() - start
 
 
 def loop_motion(motion: HumanMotion, times: int) -> HumanMotion:
@@ -134,9 +125,12 @@ def stream_latency(clip: str | Path, robot_name: str | Robot = "talos",
 
 
 def run_benchmark(clip: str | Path, robot_name: str | Robot = "talos", repeat: int = 3, scaling: bool = True,
-                  out_dir: str | Path | None = None, stream: bool = True) -> BenchResult:
+                  out_dir: str | Path | None = None, stream: bool = True, short: str | Path | None = None,
+                  usage: bool = True) -> BenchResult:
     """Time every stage on one clip; see the module docstring (``robot_name``: a bundled robot's name
-    or a loaded :class:`ik.robot.Robot`)."""
+    or a loaded :class:`ik.robot.Robot`). With ``usage``, the figures users meet
+    (:func:`usage_figures`) on ``short`` (if given) and ``clip``; ``stream`` adds their live round
+    trips."""
     robot = robot_name if isinstance(robot_name, Robot) else load_robot(robot_name)
     t_read, motion = _best(lambda: load_motion(clip), repeat)
     opts = ConvertOptions()
@@ -193,10 +187,40 @@ def run_benchmark(clip: str | Path, robot_name: str | Robot = "talos", repeat: i
         t10, _ = _best(lambda: convert(long, robot), 1)
         result.scaling = {"frames_1x": motion.n_frames, "frames_10x": long.n_frames, "seconds_1x": t1,
                           "seconds_10x": t10, "ratio": t10 / t1}
-    if stream:
-        result.stream = stream_latency(clip, robot_name)
+    if usage:
+        usage_figures(result, [c for c in (short, clip) if c is not None], robot_name, repeat, stream,
+                      python_engine=native is not None)
     result.peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result
+
+
+def usage_figures(result: BenchResult, clips: list, robot: str | Robot, repeat: int, stream: bool,
+                  python_engine: bool) -> None:
+    """Into ``result``: per clip the library call (:func:`retarget.bench.usage.library_call`), the
+    whole ``retarget convert`` process and, with ``stream``, the live round trip from a sender
+    process (:func:`retarget.bench.round_trip.round_trip`, real time), each with its ratio to the
+    floor of that clip's frames; the Python engine's library call on the last (longest) clip."""
+    # as a user's script names it: a bundled robot by name (the process's cached model)
+    named = robot.name if isinstance(robot, Robot) and _bundled(robot) else robot
+    for clip in clips:
+        call = library_call(clip, named, repeat)
+        result.library.append(call)
+        result.process.append(whole_process(clip, robot, repeat, call["floor_seconds"]))
+        if stream:
+            trip = round_trip(clip, robot)
+            per_frame_ms = 1e3 * call["floor_seconds"] / call["output_frames"]
+            trip["ratio_p50_to_floor"] = trip["latency_p50_ms"] / per_frame_ms
+            trip["ratio_p99_to_floor"] = trip["latency_p99_ms"] / per_frame_ms
+            result.round_trip.append(trip)
+    if python_engine and clips:
+        result.library.append(library_call(clips[-1], named, 1, engine="python"))
+
+
+def _bundled(robot: Robot) -> bool:
+    try:
+        return load_robot(robot.name) is robot
+    except RetargetError:
+        return False
 
 
 def format_table(result: BenchResult) -> str:
@@ -221,6 +245,7 @@ def format_table(result: BenchResult) -> str:
         s = result.scaling
         lines.append(f"scaling: {s['frames_1x']} frames {s['seconds_1x']:.2f} s, {s['frames_10x']} frames "
                      f"{s['seconds_10x']:.2f} s: {s['ratio']:.1f}x time for 10x frames")
+    lines += format_usage(result.library, result.process, result.round_trip)
     if result.stream:
         st = result.stream
         lines.append(f"stream (UDP loopback, real time): {st['frames']} frames, "

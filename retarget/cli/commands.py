@@ -7,6 +7,7 @@ The later stages (export, preview, report, dmp, learn, simulate) import their he
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 
@@ -60,7 +61,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     clip = args.clip or str(sample_path("reach.bvh"))
     if args.repeat < 1:
         raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
-    result = run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling, stream=args.stream)
+    result = run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling, stream=args.stream,
+                           short=args.short, usage=args.usage)
     print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
     return 0
 
@@ -70,9 +72,15 @@ def cmd_stream(args: argparse.Namespace) -> int:
     parse_address(args.listen)
     parse_address(args.send)
     session = StreamingRetargeter(_robot(args), fps=args.fps, lead_in=args.lead_in, solver=args.solver)
-    print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr)
+    # everything built so far (model, session, imports) out of the collector's passes: a collection
+    # during a frame then looks at that frame's objects only
+    gc.collect()
+    gc.freeze()
+    # said once the socket is bound, so a tracker started on this line loses no frame
     report = serve(session, args.listen, args.send, max_frames=args.max_frames,
-                   idle_timeout=args.idle_timeout)
+                   idle_timeout=args.idle_timeout,
+                   ready=lambda: print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr,
+                                       flush=True))
     summary = report.summary()
     if args.json:
         print(json.dumps(summary, indent=2))

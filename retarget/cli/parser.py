@@ -154,7 +154,12 @@ def add_bench(sub) -> None:
     p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
     p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
     p.add_argument("--no-scaling", dest="scaling", action="store_false", help="skip the 10x-length run")
-    p.add_argument("--no-stream", dest="stream", action="store_false", help="skip the UDP stream latency run")
+    p.add_argument("--short", default=None, help="a short clip for the usage figures too (library call, "
+                   "whole process, live round trip)")
+    p.add_argument("--no-usage", dest="usage", action="store_false",
+                   help="skip the usage figures (library call, whole process, live round trip)")
+    p.add_argument("--no-stream", dest="stream", action="store_false",
+                   help="skip the live round trips (a sender process to a retarget stream process)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
 

@@ -143,6 +143,22 @@ class StreamingRetargeter:
         self._offsets: dict[str, np.ndarray] | None = None
         self._plans: dict[tuple[str, ...], tuple] = {}
         self._last_time: float | None = None
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """What does not depend on the first frame, built before it arrives (the first command then
+        costs about what every other one does): the limiter at the clamped standing posture and the
+        balance tracker standing on it."""
+        robot = self.robot
+        self._standing = robot.joint_positions(robot.q_standing)
+        limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, self.velocity_factor)
+        self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits,
+                                DEFAULT_ZONE)
+        q0 = robot.q_standing.copy()
+        q0[robot.idx_q] = self._limiter.position
+        self._tracker = BalanceTracker(robot, self.fps, q0, BalanceOptions(solver=self.solver))
+        self._base_start = self._tracker.config.data.oMi[1].rotation.copy()
+        self._q_previous = self._tracker.q.copy()
 
     @property
     def joint_names(self) -> list[str]:
@@ -150,7 +166,6 @@ class StreamingRetargeter:
 
     # ------------------------------------------------------------------------------------------
     def _start(self, frame: TrackerFrame) -> None:
-        robot = self.robot
         positions = {s: np.asarray(p, float) for s, (p, _, ok) in frame.poses.items() if ok}
         if "pelvis" not in positions or "chest" not in positions:
             raise InputError(None, "first frame", "a stream must start with valid pelvis and chest segments")
@@ -160,7 +175,6 @@ class StreamingRetargeter:
             r_src = Rotation.from_quat(frame.poses[seg][1]).as_matrix()
             self._offsets[seg] = r_src.T @ a_ref
         self._pelvis_ref = frames["pelvis"]
-        self._standing = robot.joint_positions(robot.q_standing)
         self._angles = self._standing.copy()
         self._reference: dict[str, np.ndarray] = {}
         first = self._map(frame)[0]
@@ -174,13 +188,6 @@ class StreamingRetargeter:
                               if rel else np.zeros(0))
         self._filter = CausalJointFilter(self._relative(first), self.fps,
                                          measurement_std=self.measurement_std)
-        limits = JointLimits.from_model(robot.lower, robot.upper, robot.velocity_limit, self.velocity_factor)
-        self._limiter = Limiter(np.clip(self._standing, limits.lower, limits.upper), self.fps, limits,
-                                DEFAULT_ZONE)
-        q0 = robot.q_standing.copy()
-        q0[robot.idx_q] = self._limiter.position
-        self._tracker = BalanceTracker(robot, self.fps, q0, BalanceOptions(solver=self.solver))
-        self._base_start = self._tracker.config.data.oMi[1].rotation.copy()
         self._frame_index = 0
         self._prev_target = self._limiter.position.copy()
 
@@ -283,7 +290,10 @@ class StreamingRetargeter:
             base = (self._pelvis @ self._pelvis_ref.T) @ self._base_start
         q = self._tracker.step(self._prev_target, velocity, base)
         self._prev_target = target
-        self._last_velocity = (self.robot.joint_positions(q)
-                               - self.robot.joint_positions(self._tracker.history[-2])) * self.fps
+        # the configuration before this step (the tracker's history[-2], kept here: reading the
+        # compiled core's history copies three configurations a frame)
+        joints = self.robot.joint_positions
+        self._last_velocity = (joints(q) - joints(self._q_previous)) * self.fps
+        self._q_previous = q.copy()
         self._frame_index += 1
         return q
