@@ -7,7 +7,7 @@ SAMPLE = REPO / "data" / "samples" / "reach.bvh"
 
 
 def test_benchmark_reports_every_stage():
-    result = run_benchmark(SAMPLE, "g1", repeat=1, scaling=False, stream=False)
+    result = run_benchmark(SAMPLE, "g1", repeat=1, scaling=False, stream=False, usage=False)
     for stage in ("read", "map", "smooth", "limit", "balance_qp", "balance_pinv", "write", "convert"):
         assert result.seconds[stage] > 0 and result.fps[stage] > 0
     assert result.floor_seconds > 0 and result.ratio_to_floor > 1
@@ -35,3 +35,18 @@ def test_stream_latency_on_loopback():
     report = stream_latency(clip, "talos", rate=4.0)
     assert report["frames"] > 0 and report["malformed"] == 0
     assert 0 < report["latency_p50_ms"] <= report["latency_p99_ms"]
+
+
+def test_usage_figures_come_with_their_ratio_to_the_floor():
+    from retarget.bench.stages import BenchResult, usage_figures
+
+    result = BenchResult(str(SAMPLE), "g1", 0)
+    usage_figures(result, [SAMPLE], "g1", 1, stream=False, python_engine=True)
+    engines = [c["engine"] for c in result.library]
+    assert engines == ["auto", "python"]
+    assert all(c["fps"] > 0 and c["ratio_to_floor"] > 0 for c in result.library)
+    assert result.process[0]["seconds"] > 0 and result.process[0]["import_seconds"] > 0
+    from retarget.bench.usage_table import format_usage
+
+    text = "\n".join(format_usage(result.library, result.process, result.round_trip))
+    assert "library call" in text and "whole process" in text
