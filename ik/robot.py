@@ -31,7 +31,7 @@ from ik.errors import ProfileError, ProfileWarning
 from ik.frame_conventions import describe_turn, turn_root_body
 from ik.models import bundled_profile
 from ik.profile import ChainSpec, RobotProfile, SoleSpec, load_profile
-from ik.robot_cache import cached_build, file_digest
+from ik.robot_cache import cached_build, derived, file_digest
 
 __all__ = ["PLACEHOLDER_VELOCITY", "ChainSpec", "Robot", "RobotProfile", "SoleSpec", "load_profile",
            "load_robot", "sole_from_contact_spheres"]
@@ -227,7 +227,10 @@ class Robot:
         return q[..., self.idx_q]
 
     def leg_length(self) -> float:
-        """Hip-to-ankle distance at the anatomical neutral (m), mean of both legs."""
+        """Hip-to-ankle distance at the anatomical neutral (m), mean of both legs (computed once)."""
+        return derived(self, "leg_length", self._leg_length)
+
+    def _leg_length(self) -> float:
         data = self.model.createData()
         pin.forwardKinematics(self.model, data, self.q_neutral)
         lengths = []

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from ik.robot import ChainSpec, Robot
+from ik.robot_cache import derived
 from retarget.errors import ProfileError
 from retarget.rotations import (
     angle_about,
@@ -92,7 +93,12 @@ def _joint_axis_local(joint_model) -> np.ndarray:
 
 
 def chain_models(robot: Robot) -> list[ChainModel]:
-    """Build every chain of the robot's profile, with axes read from the model at neutral."""
+    """Every chain of the robot's profile, with axes read from the model at neutral (built once per
+    robot, :func:`ik.robot_cache.derived`: a new list of the shared, read-only models)."""
+    return list(derived(robot, "chain_models", lambda: _build_chain_models(robot)))
+
+
+def _build_chain_models(robot: Robot) -> list[ChainModel]:
     model = robot.model
     data = model.createData()
     pin.forwardKinematics(model, data, robot.q_neutral)
