@@ -19,6 +19,12 @@ in a Python loop (``kinematic_floor``) and, with the compiled engine, in a C++ l
 (``kinematic_floor_native``: Pinocchio alone, no interpreter).
 Ratios measured in the same run are robust to this machine being shared; absolute frames per
 second are not.
+
+Beside the stages, the figures users meet (:func:`usage_figures`): the library call's clip frames
+per second (:mod:`retarget.bench.usage`), the whole ``retarget convert`` process, and the live round
+trip from a separate sender process to a ``retarget stream`` process
+(:mod:`retarget.bench.round_trip`), each on a short and a long clip, each with its ratio to the
+floor of that clip's frames. :func:`stream_latency` is the older in-process receive-to-send figure.
 """
 
 from __future__ import annotations
@@ -125,12 +131,12 @@ def stream_latency(clip: str | Path, robot_name: str | Robot = "talos",
 
 
 def run_benchmark(clip: str | Path, robot_name: str | Robot = "talos", repeat: int = 3, scaling: bool = True,
-                  out_dir: str | Path | None = None, stream: bool = True, short: str | Path | None = None,
+                  out_dir: str | Path | None = None, stream: bool = True, short: list | None = None,
                   usage: bool = True) -> BenchResult:
     """Time every stage on one clip; see the module docstring (``robot_name``: a bundled robot's name
     or a loaded :class:`ik.robot.Robot`). With ``usage``, the figures users meet
-    (:func:`usage_figures`) on ``short`` (if given) and ``clip``; ``stream`` adds their live round
-    trips."""
+    (:func:`usage_figures`) on the ``short`` clips (if any) and ``clip``; ``stream`` adds their live
+    round trips."""
     robot = robot_name if isinstance(robot_name, Robot) else load_robot(robot_name)
     t_read, motion = _best(lambda: load_motion(clip), repeat)
     opts = ConvertOptions()
@@ -188,7 +194,7 @@ def run_benchmark(clip: str | Path, robot_name: str | Robot = "talos", repeat: i
         result.scaling = {"frames_1x": motion.n_frames, "frames_10x": long.n_frames, "seconds_1x": t1,
                           "seconds_10x": t10, "ratio": t10 / t1}
     if usage:
-        usage_figures(result, [c for c in (short, clip) if c is not None], robot_name, repeat, stream,
+        usage_figures(result, [*(short or []), clip], robot_name, repeat, stream,
                       python_engine=native is not None)
     result.peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result

@@ -10,14 +10,13 @@ import argparse
 import gc
 import json
 import sys
+from importlib import import_module
 
 import retarget.exporters.cli
-import retarget.learn.cli
 import retarget.physics.cli
 import retarget.viz.cli
 from ik.models import bundled_robots
 from ik.robot import load_robot
-from retarget.bench.stages import format_table, run_benchmark
 from retarget.cli.convert import overrides
 from retarget.errors import RetargetError
 from retarget.inspection import describe, format_description
@@ -61,9 +60,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     clip = args.clip or str(sample_path("reach.bvh"))
     if args.repeat < 1:
         raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
-    result = run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling, stream=args.stream,
-                           short=args.short, usage=args.usage)
-    print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
+    bench = import_module("retarget.bench.stages")   # the benchmark's modules only when it runs
+    result = bench.run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling,
+                                 stream=args.stream, short=args.short, usage=args.usage)
+    print(json.dumps(result.as_dict(), indent=2) if args.json else bench.format_table(result))
     return 0
 
 
@@ -105,11 +105,17 @@ def later_stage(command: str):
     if command in retarget.viz.cli.COMMANDS:
         return retarget.viz.cli.COMMANDS[command][3]
     if command == "dmp":
-        return retarget.learn.cli.COMMANDS["dmp"][1]
+        return _learn_command("dmp")
     if command == "learn":
-        return lambda args: retarget.learn.cli.COMMANDS[f"learn {args.learn_command}"][1](args)
+        return lambda args: _learn_command(f"learn {args.learn_command}")(args)
     if command == "simulate":
         return retarget.physics.cli.run
     if command == "export":
         return retarget.exporters.cli.run
     raise KeyError(command)
+
+
+def _learn_command(words: str):
+    """The runner of a learning command: the learning stage is imported when one runs (about 0.1 s
+    that no other command needs)."""
+    return import_module("retarget.learn.cli").COMMANDS[words][1]

@@ -9,10 +9,10 @@ from __future__ import annotations
 import argparse
 
 import retarget.exporters.cli
-import retarget.learn.cli
 import retarget.physics.cli
 import retarget.viz.cli
 from retarget.cli.arguments import add_input_options, non_negative_float, positive_float
+from retarget.cli.learn_arguments import add_dmp_arguments, add_reach_arguments, add_sweep_arguments
 from retarget.cli.profile import add_profile
 from retarget.version import __version__
 
@@ -123,8 +123,7 @@ def add_later_stages(sub) -> None:
     retarget.exporters.cli.add_arguments(p)
     for name, (help_text, description, add, _run) in retarget.viz.cli.COMMANDS.items():
         add(sub.add_parser(name, help=help_text, description=description))
-    add_dmp, _ = retarget.learn.cli.COMMANDS["dmp"]
-    add_dmp(sub.add_parser("dmp", help="encode a trajectory's joints as DMPs (JSON)",
+    add_dmp_arguments(sub.add_parser("dmp", help="encode a trajectory's joints as DMPs (JSON)",
                            description="Encode the selected joints of a trajectory as Dynamical Movement "
                            "Primitives and write their parameters as JSON."))
     p = sub.add_parser("learn", help="refine a demonstration by reinforcement learning (PI^BB)",
@@ -134,7 +133,7 @@ def add_later_stages(sub) -> None:
     learn_sub.required = True
     for words, help_text in (("learn reach", "learn a balanced reach to a new goal"),
                              ("learn sweep", "grid-search a cost weight, in parallel processes")):
-        add, _ = retarget.learn.cli.COMMANDS[words]
+        add = add_reach_arguments if words == "learn reach" else add_sweep_arguments
         add(learn_sub.add_parser(words.split()[1], help=help_text, description=help_text))
     p = sub.add_parser("simulate", help="play a trajectory on a simulated robot (MuJoCo) and judge it",
                        description="Play a trajectory in MuJoCo at 1 kHz (free base, sole contact boxes, "
@@ -154,8 +153,9 @@ def add_bench(sub) -> None:
     p.add_argument("--clip", default=None, help="capture file (default: the bundled sample)")
     p.add_argument("--repeat", type=int, default=3, help="runs per stage; the best is kept (3)")
     p.add_argument("--no-scaling", dest="scaling", action="store_false", help="skip the 10x-length run")
-    p.add_argument("--short", default=None, help="a short clip for the usage figures too (library call, "
-                   "whole process, live round trip)")
+    p.add_argument("--short", action="append", default=[], metavar="CLIP",
+                   help="a short clip for the usage figures too (library call, whole process, live round "
+                   "trip); repeatable")
     p.add_argument("--no-usage", dest="usage", action="store_false",
                    help="skip the usage figures (library call, whole process, live round trip)")
     p.add_argument("--no-stream", dest="stream", action="store_false",
