@@ -116,6 +116,6 @@ def later_stage(command: str):
 
 
 def _learn_command(words: str):
-    """The runner of a learning command: the learning stage is imported when one runs (about 0.1 s
-    that no other command needs)."""
+    """The runner of a learning command: the learning stage is imported only when one runs (its start-up
+    time, docs/speed.md, is no other command's)."""
     return import_module("retarget.learn.cli").COMMANDS[words][1]

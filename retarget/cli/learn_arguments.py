@@ -1,6 +1,6 @@
 """The arguments of the learning stage's commands (``retarget dmp``, ``retarget learn reach``,
 ``retarget learn sweep``): argument parsing only, so that building the ``retarget`` parser does not
-import the learning stage (DMPs, PI^BB, SciPy's interpolation: about 0.1 s of every process); the
+import the learning stage (DMPs, PI^BB, SciPy's interpolation: docs/speed.md has the time); the
 commands themselves run in :mod:`retarget.learn.cli`."""
 
 from __future__ import annotations
