@@ -7,7 +7,8 @@ polygon's centre). A library call that converts one short clip paid all of them 
 
 :func:`cached_build` keeps built objects under a key that names every input (file contents by
 SHA-256, not their times: a file rewritten within one clock tick is still seen as changed), and
-replays the warnings the first build gave, so a caller sees the same warnings on every call.
+replays the warnings the first build gave, so a caller sees the same warnings on every call; it
+keeps the :data:`MAX_BUILT` most recently used.
 :func:`derived` keeps per-robot values for as long as the robot lives (a weak reference).
 
 Cached objects are shared: callers treat a :class:`ik.robot.Robot` and what :func:`derived` returns
@@ -22,14 +23,19 @@ import hashlib
 import threading
 import warnings
 import weakref
+from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cached_build", "clear", "derived", "file_digest"]
+__all__ = ["MAX_BUILT", "cached_build", "clear", "derived", "file_digest"]
+
+#: robots kept at most (the least recently loaded go first: a process that drafts and edits many
+#: profiles keeps only the latest)
+MAX_BUILT = 8
 
 _LOCK = threading.RLock()
-_BUILT: dict[Hashable, tuple[Any, list[warnings.WarningMessage], tuple]] = {}
+_BUILT: OrderedDict[Hashable, tuple[Any, list[warnings.WarningMessage], tuple]] = OrderedDict()
 _DERIVED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -60,6 +66,8 @@ def cached_build(key: Hashable, build: Callable[[], Any], still_valid: Callable[
     """
     with _LOCK:
         hit = _BUILT.get(key)
+        if hit is not None:
+            _BUILT.move_to_end(key)
     if hit is not None and still_valid(hit[0], hit[2]):
         for caught in hit[1]:
             warnings.warn(caught.message, stacklevel=3)
@@ -71,6 +79,9 @@ def cached_build(key: Hashable, build: Callable[[], Any], still_valid: Callable[
         warnings.warn(w.message, stacklevel=3)
     with _LOCK:
         _BUILT[key] = (obj, list(caught), fingerprint(obj))
+        _BUILT.move_to_end(key)
+        while len(_BUILT) > MAX_BUILT:
+            _BUILT.popitem(last=False)
     return obj
 
 

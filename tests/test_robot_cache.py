@@ -79,3 +79,15 @@ def test_file_digest_names_contents():
     path, digest = robot_cache.file_digest(bundled_profile("talos"))
     assert len(digest) == 64
     assert robot_cache.file_digest("/no/such/file")[1] == ""
+
+
+def test_only_the_most_recent_builds_are_kept():
+    built = []
+    for k in range(robot_cache.MAX_BUILT + 3):
+        built.append(robot_cache.cached_build(("test-lru", k), lambda k=k: [k], lambda obj, seen: True,
+                                              lambda obj: ()))
+    keys = [key for key in robot_cache._BUILT if isinstance(key, tuple) and key[:1] == ("test-lru",)]
+    assert len(robot_cache._BUILT) <= robot_cache.MAX_BUILT
+    assert ("test-lru", robot_cache.MAX_BUILT + 2) in keys and ("test-lru", 0) not in keys
+    fresh = robot_cache.cached_build(("test-lru", 0), lambda: [0], lambda obj, seen: True, lambda obj: ())
+    assert fresh == [0] and fresh is not built[0]
