@@ -149,3 +149,9 @@ def test_batch_conversion_reports_failures_and_continues(tmp_path):
     assert (out / "good_g1.npz").is_file() and not (out / "broken_g1.npz").exists()
     assert "| good.bvh |" in stdout and "FAILED" in stdout and "broken.bvh" in stdout
     assert "1 converted, 1 failed" in stdout
+
+
+def test_bench_names_a_bad_short_clip_before_timing_anything(tmp_path, capsys):
+    assert main(["bench", "--short", str(tmp_path / "missing.bvh"), "--no-scaling", "--no-stream"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing.bvh" in err[0]

@@ -17,7 +17,8 @@ def test_the_three_commands_parse():
     assert args.goal_offset == [0.05, 0.0, 0.0] and args.updates == 150
     p = argparse.ArgumentParser()
     add_sweep_arguments(p)
-    assert p.parse_args(["d.npz", "--goal", "0", "0", "1", "--w-stab", "0:60:5", "-o", "o"]).w_stab == "0:60:5"
+    args = p.parse_args(["d.npz", "--goal", "0", "0", "1", "--w-stab", "0:60:5", "-o", "o"])
+    assert args.w_stab == "0:60:5"
 
 
 def test_the_command_line_starts_without_the_learning_stage():

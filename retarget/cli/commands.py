@@ -60,6 +60,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     clip = args.clip or str(sample_path("reach.bvh"))
     if args.repeat < 1:
         raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
+    for short in args.short:                          # a bad clip fails now, not after the stages
+        load_motion(short)
     bench = import_module("retarget.bench.stages")   # the benchmark's modules only when it runs
     result = bench.run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling,
                                  stream=args.stream, short=args.short, usage=args.usage)
