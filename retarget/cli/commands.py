@@ -7,16 +7,16 @@ The later stages (export, preview, report, dmp, learn, simulate) import their he
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
+from importlib import import_module
 
 import retarget.exporters.cli
-import retarget.learn.cli
 import retarget.physics.cli
 import retarget.viz.cli
 from ik.models import bundled_robots
 from ik.robot import load_robot
-from retarget.bench.stages import format_table, run_benchmark
 from retarget.cli.convert import overrides
 from retarget.errors import RetargetError
 from retarget.inspection import describe, format_description
@@ -60,8 +60,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     clip = args.clip or str(sample_path("reach.bvh"))
     if args.repeat < 1:
         raise RetargetError(f"--repeat must be >= 1, got {args.repeat}")
-    result = run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling, stream=args.stream)
-    print(json.dumps(result.as_dict(), indent=2) if args.json else format_table(result))
+    for short in args.short:                          # a bad clip fails now, not after the stages
+        load_motion(short)
+    bench = import_module("retarget.bench.stages")   # the benchmark's modules only when it runs
+    result = bench.run_benchmark(clip, _robot(args), repeat=args.repeat, scaling=args.scaling,
+                                 stream=args.stream, short=args.short, usage=args.usage)
+    print(json.dumps(result.as_dict(), indent=2) if args.json else bench.format_table(result))
     return 0
 
 
@@ -70,9 +74,15 @@ def cmd_stream(args: argparse.Namespace) -> int:
     parse_address(args.listen)
     parse_address(args.send)
     session = StreamingRetargeter(_robot(args), fps=args.fps, lead_in=args.lead_in, solver=args.solver)
-    print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr)
+    # everything built so far (model, session, imports) out of the collector's passes: a collection
+    # during a frame then looks at that frame's objects only
+    gc.collect()
+    gc.freeze()
+    # said once the socket is bound, so a tracker started on this line loses no frame
     report = serve(session, args.listen, args.send, max_frames=args.max_frames,
-                   idle_timeout=args.idle_timeout)
+                   idle_timeout=args.idle_timeout,
+                   ready=lambda: print(f"listening on {args.listen}, sending to {args.send}", file=sys.stderr,
+                                       flush=True))
     summary = report.summary()
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -97,11 +107,17 @@ def later_stage(command: str):
     if command in retarget.viz.cli.COMMANDS:
         return retarget.viz.cli.COMMANDS[command][3]
     if command == "dmp":
-        return retarget.learn.cli.COMMANDS["dmp"][1]
+        return _learn_command("dmp")
     if command == "learn":
-        return lambda args: retarget.learn.cli.COMMANDS[f"learn {args.learn_command}"][1](args)
+        return lambda args: _learn_command(f"learn {args.learn_command}")(args)
     if command == "simulate":
         return retarget.physics.cli.run
     if command == "export":
         return retarget.exporters.cli.run
     raise KeyError(command)
+
+
+def _learn_command(words: str):
+    """The runner of a learning command: the learning stage is imported only when one runs (its start-up
+    time, docs/speed.md, is no other command's)."""
+    return import_module("retarget.learn.cli").COMMANDS[words][1]
