@@ -160,10 +160,11 @@ def test_chunked_conversion_equals_whole_clip(stabilise):
     robot = load_robot("talos")
     whole = convert(motion, robot, chunk_frames=10**9, stabilise=stabilise)
     parts = convert(motion, robot, chunk_frames=97, stabilise=stabilise)
-    # the chunked smoother equals the whole-clip one to ~1e-12; the balance loop (sequential QP with
-    # discrete choices) carries such differences to a few 1e-9
+    # the chunked smoother equals the whole-clip one to ~1e-12 (from frame 41 on); the balance loop
+    # (sequential QP with discrete choices) carries such differences to about 1e-8 (6e-9 before the
+    # legs' torque rows, 1.1e-8 with them)
     for name in ("base_position", "base_orientation", "joint_positions", "com", "support_polygon"):
-        assert np.abs(getattr(whole, name) - getattr(parts, name)).max() < 1e-8, name
+        assert np.abs(getattr(whole, name) - getattr(parts, name)).max() < 3e-8, name
     assert np.abs(whole.joint_velocities - parts.joint_velocities).max() < 1e-7
     assert np.abs(whole.zmp - parts.zmp).max() < 1e-7
     sw, sp = whole.metadata["summary"], parts.metadata["summary"]
