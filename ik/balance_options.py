@@ -52,6 +52,10 @@ class BalanceOptions:
             the joint's own damping and dry friction from the URDF (:mod:`ik.joint_friction`),
             linearised per frame like the ZMP (:class:`ik.limits.TorqueLimit`); where the imitation
             asks for more, it gives way.
+        leg_torque_limits: with ``torque_limits``, the joints the contacts load (the legs) too: on
+            the frames that need it the QP carries the soles' wrenches as variables
+            (:mod:`ik.contact_torque_limit`); False leaves the legs unbounded (the live stream, whose
+            latency it would raise).
         torque_margin: fraction of each torque limit the plan may use; the rest is left to the
             servo's feedback (a position-controlled joint tracking the plan needs some torque
             beyond the feed-forward to correct its errors).
@@ -82,6 +86,7 @@ class BalanceOptions:
     cop_margin: float | str = "profile"
     twist_radius: float | str | None = "profile"
     torque_limits: bool = True
+    leg_torque_limits: bool = True
     torque_margin: float = 0.8
     load_share: float = 0.0
     sole_projection: bool = True

@@ -291,7 +291,8 @@ def _contact_torque_bounds(robot: Robot, opts: BalanceOptions) -> dict[str, np.n
     splitter = splitter_for(robot)          # the split the trajectory file reports
     free = set(contact_free_joints(robot).tolist())
     loaded = np.array([i for i in range(robot.n_joints) if i not in free and robot.idx_v[i] >= 6], dtype=int)
-    on = opts.torque_limits and opts.friction_model == "feet" and opts.friction > 0 and len(loaded) > 0
+    on = (opts.torque_limits and opts.leg_torque_limits and opts.friction_model == "feet"
+          and opts.friction > 0 and len(loaded) > 0)
     margin = cop_margin(robot, opts) + COP_TOLERANCE
     soles = [robot.profile.soles[side] for side in robot.sole_frame_ids]
     cones = [SoleCone.of_rectangle(s.x, s.y, opts.friction, margin) for s in soles] if on else []

@@ -83,3 +83,17 @@ def test_the_excess_is_judged_with_the_trajectory_files_split(setup):
     expected = max(abs(motor[pos[int(j)]]) / lim
                    for j, lim in zip(limit.joints, limit.limits, strict=True)) - 1
     assert excess == pytest.approx(expected, abs=1e-6)
+
+
+def test_the_legs_rows_can_be_left_out_and_the_live_stream_does():
+    from retarget.stream.session import StreamingRetargeter
+
+    robot = load_robot("g1")
+    start = Configuration(robot.model, robot.q_standing)
+    polygon = sole_polygon(robot, robot.q_standing)
+    off = balance_parameters(robot, 30.0, start, polygon, BalanceOptions(leg_torque_limits=False))
+    assert len(off.contact_joints) == 0 and len(off.torque_joints) > 0
+    step = PythonBalanceStep(robot.model, off, robot.q_standing, np.eye(3))
+    assert step.contact_limit is None
+    live = StreamingRetargeter(robot)
+    assert len(live._tracker.parameters.contact_joints) == 0

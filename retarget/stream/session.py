@@ -156,7 +156,10 @@ class StreamingRetargeter:
                                 DEFAULT_ZONE)
         q0 = robot.q_standing.copy()
         q0[robot.idx_q] = self._limiter.position
-        self._tracker = BalanceTracker(robot, self.fps, q0, BalanceOptions(solver=self.solver))
+        # the legs' torque rows (the soles' wrenches as QP variables) are left out live: at 120 Hz on
+        # G1 they made the step slower than the frame period (docs/speed.md)
+        self._tracker = BalanceTracker(robot, self.fps, q0,
+                                       BalanceOptions(solver=self.solver, leg_torque_limits=False))
         self._base_start = self._tracker.config.data.oMi[1].rotation.copy()
         self._q_previous = self._tracker.q.copy()
 
