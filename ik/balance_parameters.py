@@ -296,7 +296,7 @@ def _contact_torque_bounds(robot: Robot, opts: BalanceOptions) -> dict[str, np.n
     margin = cop_margin(robot, opts) + COP_TOLERANCE
     soles = [robot.profile.soles[side] for side in robot.sole_frame_ids]
     cones = [SoleCone.of_rectangle(s.x, s.y, opts.friction, margin) for s in soles] if on else []
-    limits = torque_limits(robot)
+    limits = splitter.torque_limit
     return {
         "contact_joints": robot.idx_v[loaded].astype(np.int32) if on else np.zeros(0, dtype=np.int32),
         "contact_torque_limits": (limits[loaded] * opts.torque_margin).astype(float) if on else np.zeros(0),

@@ -50,6 +50,7 @@ class SoleJacobians:
         particular: (6S, 6) B^+ = B^T (B B^T)^-1, the pseudo-inverse of the base rows B = stacked[:6].
         null: (6S, 6S) s (I - B^+ B): the projector onto B's null space (the internal wrenches)
             times the wrench scale s.
+        split_joints: (J, 6S) the actuated joints' rows of ``stacked``.
         split_hess: (6S, 6S) the split's Hessian (normalised torques of the actuated joints, plus
             the wrench regularisation).
     """
@@ -57,6 +58,7 @@ class SoleJacobians:
     stacked: np.ndarray
     particular: np.ndarray
     null: np.ndarray
+    split_joints: np.ndarray
     split_hess: np.ndarray
 
 
@@ -107,7 +109,7 @@ class ContactTorqueLimit:
         joints = stacked[self.split_idx_v]
         hess = joints.T @ (self.split_scale[:, None] * joints)
         hess[np.diag_indices_from(hess)] += self.split_regularisation
-        return SoleJacobians(stacked, particular, self.wrench_scale * null, hess)
+        return SoleJacobians(stacked, particular, self.wrench_scale * null, joints, hess)
 
     def compute_constraint(self, soles: SoleJacobians, slope: np.ndarray, constant: np.ndarray,
                            offset: np.ndarray, v_prev: np.ndarray,
@@ -142,8 +144,7 @@ class ContactTorqueLimit:
     def excess(self, soles: SoleJacobians, rigid: np.ndarray, motor: np.ndarray) -> float:
         """``max(|tau_motor,c| / limit_c) - 1`` with the least-torque split of the inverse dynamics
         ``rigid`` (nv,) (base rows, then the joints); ``motor`` (nv,) the same plus the joints' friction."""
-        joints = soles.stacked[self.split_idx_v]
-        grad = -joints.T @ (self.split_scale * rigid[self.split_idx_v])
+        grad = -soles.split_joints.T @ (self.split_scale * rigid[self.split_idx_v])
         # where the soles cannot supply the base wrench at all (the ZMP or friction rows already
         # count that), the loaded joints are judged with the split without the cones
         w, _ = least_torque_split(soles.split_hess, grad, soles.stacked[:6], rigid[:6], self.split_rows,

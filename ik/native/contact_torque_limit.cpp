@@ -33,9 +33,9 @@ SoleJacobians sole_jacobians(const pinocchio::Model& model, pinocchio::Data& dat
   const MatrixXd gram = base * base.transpose();
   out.particular = base.transpose() * gram.inverse();
   out.null = p.internal_wrench_scale * (MatrixXd::Identity(nw, nw) - out.particular * base);
-  MatrixXd joints(nj, nw);
-  for (Eigen::Index j = 0; j < nj; ++j) joints.row(j) = out.stacked.row(p.idx_v(j));
-  out.split_hess = joints.transpose() * p.split_scale.asDiagonal() * joints;
+  out.split_joints.resize(nj, nw);
+  for (Eigen::Index j = 0; j < nj; ++j) out.split_joints.row(j) = out.stacked.row(p.idx_v(j));
+  out.split_hess = out.split_joints.transpose() * p.split_scale.asDiagonal() * out.split_joints;
   out.split_hess.diagonal().array() += p.split_regularisation;
   return out;
 }
@@ -77,14 +77,10 @@ Constraint contact_torque_constraint(const BalanceParameters& p, const SoleJacob
 
 double contact_torque_excess(const BalanceParameters& p, const SoleJacobians& soles, const VectorXd& rigid,
                              const VectorXd& motor) {
-  const Eigen::Index nj = p.idx_v.size(), nw = soles.stacked.cols();
-  MatrixXd joints(nj, nw);
+  const Eigen::Index nj = p.idx_v.size();
   VectorXd scaled(nj);
-  for (Eigen::Index j = 0; j < nj; ++j) {
-    joints.row(j) = soles.stacked.row(p.idx_v(j));
-    scaled(j) = p.split_scale(j) * rigid(p.idx_v(j));
-  }
-  const VectorXd grad = -joints.transpose() * scaled;
+  for (Eigen::Index j = 0; j < nj; ++j) scaled(j) = p.split_scale(j) * rigid(p.idx_v(j));
+  const VectorXd grad = -soles.split_joints.transpose() * scaled;
   VectorXd w;
   // where the soles cannot supply the base wrench at all, the split without the cones
   least_torque_split(soles.split_hess, grad, soles.stacked.topRows(6), rigid.head(6), p.split_rows, p.split_loose,

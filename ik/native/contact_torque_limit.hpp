@@ -12,9 +12,10 @@ namespace balance {
 
 // one configuration's sole Jacobians (ik.contact_torque_limit.SoleJacobians): stacked (nv, 6S) the
 // soles' LOCAL Jacobians transposed side by side; particular (6S, 6) B^T (B B^T)^-1 of the base rows B;
-// null (6S, 6S) internal_wrench_scale (I - particular B); split_hess (6S, 6S) the split's Hessian
+// null (6S, 6S) internal_wrench_scale (I - particular B); split_joints (J, 6S) the actuated joints' rows
+// of stacked; split_hess (6S, 6S) the split's Hessian
 struct SoleJacobians {
-  MatrixXd stacked, particular, null, split_hess;
+  MatrixXd stacked, particular, null, split_joints, split_hess;
 };
 
 // ContactTorqueLimit.jacobians at configuration q (nq,)
